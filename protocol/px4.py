@@ -1,0 +1,82 @@
+"""PX4 custom-mode encoding (px4_custom_mode.h), which pymavlink does not define.
+
+custom_mode = (main << 16) | (sub << 24), carried in HEARTBEAT.custom_mode and
+in DO_SET_MODE (param2 main, param3 sub).
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+
+class MainMode(IntEnum):
+    MANUAL = 1
+    ALTCTL = 2
+    POSCTL = 3
+    AUTO = 4
+    ACRO = 5
+    OFFBOARD = 6
+    STABILIZED = 7
+
+
+class AutoSubMode(IntEnum):
+    NONE = 0
+    READY = 1
+    TAKEOFF = 2
+    LOITER = 3
+    MISSION = 4
+    RTL = 5
+    LAND = 6
+
+
+class FlightMode(IntEnum):
+    """The modes the emulator flies, valued by their PX4 custom_mode word."""
+
+    MANUAL = MainMode.MANUAL << 16
+    ALTCTL = MainMode.ALTCTL << 16
+    POSCTL = MainMode.POSCTL << 16
+    STABILIZED = MainMode.STABILIZED << 16
+    OFFBOARD = MainMode.OFFBOARD << 16
+    TAKEOFF = (MainMode.AUTO << 16) | (AutoSubMode.TAKEOFF << 24)
+    HOLD = (MainMode.AUTO << 16) | (AutoSubMode.LOITER << 24)
+    MISSION = (MainMode.AUTO << 16) | (AutoSubMode.MISSION << 24)
+    RTL = (MainMode.AUTO << 16) | (AutoSubMode.RTL << 24)
+    LAND = (MainMode.AUTO << 16) | (AutoSubMode.LAND << 24)
+
+    @property
+    def main(self) -> int:
+        return (self.value >> 16) & 0xFF
+
+    @property
+    def sub(self) -> int:
+        return (self.value >> 24) & 0xFF
+
+    @property
+    def is_auto_or_offboard(self) -> bool:
+        return self.main in (MainMode.AUTO, MainMode.OFFBOARD)
+
+
+def encode_custom_mode(main: int, sub: int = 0) -> int:
+    return ((int(main) & 0xFF) << 16) | ((int(sub) & 0xFF) << 24)
+
+
+def decode_custom_mode(custom_mode: int) -> FlightMode | None:
+    """The FlightMode of a HEARTBEAT custom_mode word, or None if unknown."""
+    main = (custom_mode >> 16) & 0xFF
+    sub = (custom_mode >> 24) & 0xFF
+    if main != MainMode.AUTO:
+        sub = 0
+    try:
+        return FlightMode(encode_custom_mode(main, sub))
+    except ValueError:
+        return None
+
+
+# PX4 SITL ports for instance i (px4-rc.mavlink).
+OFFBOARD_LOCAL_PORT = 14580
+OFFBOARD_REMOTE_PORT = 14540
+GCS_LOCAL_PORT = 18570
+GCS_REMOTE_PORT = 14550
+
+# PX4's default home / geodetic origin (SITL).
+DEFAULT_ORIGIN = (47.397742, 8.545594, 488.0)
