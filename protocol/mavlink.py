@@ -10,6 +10,7 @@ import os
 os.environ.setdefault("MAVLINK20", "1")
 
 from pymavlink import mavutil  # noqa: E402
+
 mavutil.set_dialect("common")
 mavlink = mavutil.mavlink
 

@@ -1,0 +1,118 @@
+"""`uav-vehicle`: one emulated PX4-like quadrotor on PX4 SITL's ports."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+
+from protocol.geodesy import parse_origin
+from protocol.px4 import DEFAULT_ORIGIN
+
+from .params import ParamError, ParamStore
+from .process import PortInUse, VehicleConfig, VehicleProcess, speed_ok
+
+PROG = "uav-vehicle"
+
+
+def _home(text: str) -> tuple[float, float]:
+    parts = text.split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        east, north = (float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected x,y in metres (ENU), got {text!r}") from None
+    return east, north
+
+
+def _origin(text: str):
+    try:
+        return parse_origin(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=PROG, description=__doc__)
+    p.add_argument(
+        "--instance",
+        "-i",
+        type=int,
+        default=0,
+        help="instance I: sysid I+1, ports 14580+I (offboard) and 18570+I (GCS)",
+    )
+    p.add_argument(
+        "--home",
+        type=_home,
+        default=(0.0, 0.0),
+        metavar="X,Y",
+        help="spawn point in the world ENU frame, metres (default 0,0)",
+    )
+    p.add_argument(
+        "--origin",
+        type=_origin,
+        default=None,
+        metavar="LAT,LON,ALT",
+        help=f"shared geodetic origin (default PX4's {','.join(map(str, DEFAULT_ORIGIN))})",
+    )
+    p.add_argument("--speed", type=float, default=1.0, help="simulation speed factor K")
+    p.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="set a parameter at start (repeatable)",
+    )
+    p.add_argument("--bind", default="127.0.0.1", help="local address of both links")
+    p.add_argument("--remote-host", default="127.0.0.1", help="where the links send first")
+    p.add_argument(
+        "--log-level", default="INFO", choices=["DEBUG", "INFO", "WARNING", "ERROR"], type=str.upper
+    )
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=args.log_level,
+        format=f"%(asctime)s vehicle{args.instance} %(levelname)s %(name)s: %(message)s",
+    )
+    if not 0 <= args.instance <= 249:
+        parser.error(f"--instance must be in 0..249, got {args.instance}")
+    if not speed_ok(args.speed):
+        parser.error(f"--speed must be in 0.05..1000, got {args.speed}")
+    store = ParamStore()
+    params: dict[str, float] = {}
+    for assignment in args.param:
+        try:
+            store.set_from_text(assignment)
+        except ParamError as e:
+            parser.error(f"--param {assignment}: {e}")
+        name = assignment.partition("=")[0].strip()
+        params[name] = store[name]
+    cfg = VehicleConfig(
+        instance=args.instance,
+        home_en=args.home,
+        speed=args.speed,
+        bind_host=args.bind,
+        remote_host=args.remote_host,
+        params=params,
+    )
+    if args.origin is not None:
+        cfg.origin = args.origin
+    try:
+        proc = VehicleProcess(cfg)
+    except PortInUse as e:
+        print(
+            f"{PROG}: error: {e} (instance {args.instance}); is another vehicle running?",
+            file=sys.stderr,
+        )
+        return 2
+    proc.run()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,469 @@
+"""PX4-like commander: arming, flight modes, offboard rules, failsafes, land detector.
+
+Pure state machine: time comes in as ``now`` (simulation seconds); each call
+that a MAVLink command maps to returns a MAV_RESULT. The commander decides
+*what* the controllers should track; ``demand()`` turns the current mode into
+a trajectory, attitude or rates setpoint (or motors idle / off).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+from protocol.mavlink import mavlink
+from protocol.px4 import AutoSubMode, FlightMode, MainMode
+
+from .control import AttitudeSetpoint, RatesSetpoint, TrajectorySetpoint
+from .dynamics import RigidBodyState
+from .params import ParamStore
+from .rotation import Vec3
+
+log = logging.getLogger(__name__)
+
+ACCEPTED = mavlink.MAV_RESULT_ACCEPTED
+TEMPORARILY_REJECTED = mavlink.MAV_RESULT_TEMPORARILY_REJECTED
+DENIED = mavlink.MAV_RESULT_DENIED
+UNSUPPORTED = mavlink.MAV_RESULT_UNSUPPORTED
+FAILED = mavlink.MAV_RESULT_FAILED
+
+FORCE_DISARM_MAGIC = 21196
+OFFBOARD_MIN_RATE_HZ = 2.0
+OFFBOARD_MIN_STREAM_S = 1.0
+
+NAN = math.nan
+
+
+class LandedState:
+    """MAV_LANDED_STATE values."""
+
+    ON_GROUND = mavlink.MAV_LANDED_STATE_ON_GROUND
+    IN_AIR = mavlink.MAV_LANDED_STATE_IN_AIR
+    TAKEOFF = mavlink.MAV_LANDED_STATE_TAKEOFF
+    LANDING = mavlink.MAV_LANDED_STATE_LANDING
+
+
+@dataclass(frozen=True)
+class Idle:
+    """Armed on the ground: motors at idle, nothing tracked."""
+
+
+@dataclass(frozen=True)
+class MotorsOff:
+    """Disarmed or terminated."""
+
+
+Demand = TrajectorySetpoint | AttitudeSetpoint | RatesSetpoint | Idle | MotorsOff
+
+
+@dataclass
+class OffboardStream:
+    """Tracks whether an offboard setpoint stream is alive and old enough (PX4 rules)."""
+
+    started: float = -math.inf
+    last: float = -math.inf
+    setpoint: TrajectorySetpoint | AttitudeSetpoint | RatesSetpoint | None = None
+
+    def receive(self, now: float, sp: TrajectorySetpoint | AttitudeSetpoint | RatesSetpoint):
+        if now - self.last > 1.0 / OFFBOARD_MIN_RATE_HZ:
+            self.started = now  # a gap longer than 0.5 s starts a new stream
+        self.last = now
+        self.setpoint = sp
+
+    def ready(self, now: float) -> bool:
+        fresh = now - self.last <= 1.0 / OFFBOARD_MIN_RATE_HZ
+        return fresh and (now - self.started) > OFFBOARD_MIN_STREAM_S
+
+    def lost(self, now: float, timeout: float) -> bool:
+        return now - self.last > timeout
+
+
+@dataclass
+class Commander:
+    params: ParamStore
+    armed: bool = False
+    mode: FlightMode = FlightMode.HOLD
+    failsafe: bool = False
+    terminated: bool = False
+    landed: bool = True
+    home: Vec3 = (0.0, 0.0, 0.0)  # local NED
+    home_yaw: float = 0.0
+    offboard: OffboardStream = field(default_factory=OffboardStream)
+    events: list[tuple[int, str]] = field(default_factory=list)
+    _hold_target: Vec3 = (0.0, 0.0, 0.0)
+    _hold_yaw: float = 0.0
+    _takeoff_target: Vec3 = (0.0, 0.0, -2.5)
+    _rtl_phase: str = "climb"
+    _land_xy: tuple[float, float] = (0.0, 0.0)
+    _landed_since: float = 0.0
+    _maybe_landed_since: float | None = None
+    _flew_since_arming: bool = False
+    _armed_at: float = 0.0
+    _last_yaw: float = 0.0
+    _now: float = 0.0
+    _battery_warned: int = 0
+
+    # ---- events -------------------------------------------------------------
+    def _say(self, severity: int, text: str) -> None:
+        self.events.append((severity, text))
+        log.info("%s", text)
+
+    def take_events(self) -> list[tuple[int, str]]:
+        out, self.events = self.events, []
+        return out
+
+    # ---- commands -----------------------------------------------------------
+    def arm(self, state: RigidBodyState, now: float) -> int:
+        if self.armed:
+            return ACCEPTED
+        if self.terminated:
+            self._say(mavlink.MAV_SEVERITY_CRITICAL, "Arming denied: flight terminated")
+            return TEMPORARILY_REJECTED
+        if self.mode == FlightMode.OFFBOARD and not self.offboard.ready(now):
+            self._say(mavlink.MAV_SEVERITY_CRITICAL, "Arming denied: no offboard signal")
+            return TEMPORARILY_REJECTED
+        if self.mode not in (FlightMode.HOLD, FlightMode.TAKEOFF, FlightMode.OFFBOARD):
+            self._say(mavlink.MAV_SEVERITY_CRITICAL, "Arming denied: not in a mode that arms")
+            return TEMPORARILY_REJECTED
+        self.armed = True
+        self._armed_at = now
+        self._landed_since = now
+        self._flew_since_arming = False
+        self.home = state.position
+        self.home_yaw = self._yaw(state)
+        self._hold_target = state.position
+        self._hold_yaw = self.home_yaw
+        self._say(mavlink.MAV_SEVERITY_INFO, "Armed by external command")
+        return ACCEPTED
+
+    def disarm(self, force: bool, now: float) -> int:
+        if not self.armed:
+            return ACCEPTED
+        if not self.landed and not force:
+            self._say(mavlink.MAV_SEVERITY_CRITICAL, "Disarming denied: not landed")
+            return TEMPORARILY_REJECTED
+        self._disarm("Disarmed by external command")
+        return ACCEPTED
+
+    def _disarm(self, why: str) -> None:
+        self.armed = False
+        self.failsafe = False
+        self.mode = FlightMode.HOLD
+        self._say(mavlink.MAV_SEVERITY_INFO, why)
+
+    def takeoff(
+        self, state: RigidBodyState, now: float, altitude_amsl: float, origin_alt: float
+    ) -> int:
+        if not self.armed:
+            self._say(mavlink.MAV_SEVERITY_CRITICAL, "Takeoff denied: disarmed")
+            return TEMPORARILY_REJECTED
+        if math.isfinite(altitude_amsl):
+            up = altitude_amsl - (origin_alt - self.home[2])
+        else:
+            up = self.params["MIS_TAKEOFF_ALT"]
+        if not 0.0 < up < 10000.0:
+            return DENIED
+        x, y, _ = state.position
+        self._takeoff_target = (x, y, self.home[2] - up)
+        self._hold_yaw = self._yaw(state)
+        self._set_mode(FlightMode.TAKEOFF, now, state)
+        return ACCEPTED
+
+    def land(self, state: RigidBodyState, now: float) -> int:
+        if not self.armed:
+            return TEMPORARILY_REJECTED
+        self._set_mode(FlightMode.LAND, now, state)
+        return ACCEPTED
+
+    def return_to_launch(self, state: RigidBodyState, now: float) -> int:
+        if not self.armed or self.landed:
+            return TEMPORARILY_REJECTED
+        self._set_mode(FlightMode.RTL, now, state)
+        return ACCEPTED
+
+    def reposition(self, state: RigidBodyState, now: float, target: Vec3, yaw: float) -> int:
+        if not self.armed or self.landed:
+            return TEMPORARILY_REJECTED
+        self._set_mode(FlightMode.HOLD, now, state)
+        self._hold_target = target
+        if math.isfinite(yaw):
+            self._hold_yaw = yaw
+        return ACCEPTED
+
+    def set_mode(self, main: int, sub: int, state: RigidBodyState, now: float) -> int:
+        """DO_SET_MODE with PX4 custom main/sub mode."""
+        if main == MainMode.AUTO:
+            wanted = {
+                AutoSubMode.LOITER: FlightMode.HOLD,
+                AutoSubMode.TAKEOFF: FlightMode.TAKEOFF,
+                AutoSubMode.LAND: FlightMode.LAND,
+                AutoSubMode.RTL: FlightMode.RTL,
+            }.get(sub)
+            if sub == AutoSubMode.MISSION:
+                self._say(mavlink.MAV_SEVERITY_CRITICAL, "Mission rejected: no mission")
+                return TEMPORARILY_REJECTED
+            if wanted is None:
+                return DENIED
+            if wanted == FlightMode.TAKEOFF:
+                return self.takeoff(state, now, NAN, 0.0)
+            if wanted == FlightMode.RTL:
+                return self.return_to_launch(state, now)
+            if wanted == FlightMode.LAND and not self.armed:
+                return TEMPORARILY_REJECTED
+            self._set_mode(wanted, now, state)
+            return ACCEPTED
+        if main == MainMode.OFFBOARD:
+            if not self.offboard.ready(now):
+                self._say(
+                    mavlink.MAV_SEVERITY_CRITICAL,
+                    "Switching to Offboard denied: no offboard signal",
+                )
+                return TEMPORARILY_REJECTED
+            self._set_mode(FlightMode.OFFBOARD, now, state)
+            return ACCEPTED
+        if main in (
+            MainMode.MANUAL,
+            MainMode.ALTCTL,
+            MainMode.POSCTL,
+            MainMode.STABILIZED,
+            MainMode.ACRO,
+        ):
+            self._say(mavlink.MAV_SEVERITY_CRITICAL, "Mode denied: no manual control (RC) input")
+            return TEMPORARILY_REJECTED
+        return DENIED
+
+    def terminate(self) -> int:
+        self.terminated = True
+        self.armed = False
+        self._say(mavlink.MAV_SEVERITY_EMERGENCY, "Flight termination active")
+        return ACCEPTED
+
+    def crash(self, why: str) -> None:
+        """A collision stopped the motors, like a real crash."""
+        self.terminated = True
+        self.armed = False
+        self._say(mavlink.MAV_SEVERITY_CRITICAL, why)
+
+    # ---- mode bookkeeping --------------------------------------------------
+    def _set_mode(self, mode: FlightMode, now: float, state: RigidBodyState) -> None:
+        if mode == FlightMode.HOLD:
+            self._hold_target = (
+                state.position
+                if not self.landed
+                else (state.position[0], state.position[1], state.position[2])
+            )
+            self._hold_yaw = self._yaw(state)
+        elif mode == FlightMode.LAND:
+            self._land_xy = (state.position[0], state.position[1])
+            self._hold_yaw = self._yaw(state)
+        elif mode == FlightMode.RTL:
+            self._rtl_phase = "climb"
+            self._hold_yaw = self._yaw(state)
+            self._hold_target = state.position
+        if mode != self.mode:
+            self._say(mavlink.MAV_SEVERITY_INFO, f"Mode: {_MODE_NAMES.get(mode, mode.name)}")
+        self.mode = mode
+        if mode != FlightMode.OFFBOARD:
+            self.failsafe = self.failsafe and mode in (
+                FlightMode.RTL,
+                FlightMode.LAND,
+                FlightMode.HOLD,
+            )
+
+    def _yaw(self, state: RigidBodyState) -> float:
+        w, x, y, z = state.attitude
+        return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+    # ---- periodic update ----------------------------------------------------
+    def update(self, now: float, state: RigidBodyState, thrust_cmd: float) -> None:
+        """Land detector, auto-disarm, offboard loss and battery failsafes."""
+        self._now = now
+        self._update_land_detector(now, state, thrust_cmd)
+        if self.armed and self.landed:
+            if self.mode == FlightMode.LAND or (
+                self.mode == FlightMode.RTL and self._rtl_phase == "land"
+            ):
+                limit = self.params["COM_DISARM_LAND"]
+            elif self._flew_since_arming:
+                limit = self.params["COM_DISARM_LAND"]
+            else:
+                limit = self.params["COM_DISARM_PRFLT"]
+            if limit > 0 and now - self._landed_since >= limit:
+                self._disarm(
+                    "Disarmed by auto disarm"
+                    if self._flew_since_arming
+                    else "Disarmed by auto preflight disarming"
+                )
+        if self.armed and self.mode == FlightMode.OFFBOARD:
+            if self.offboard.lost(now, self.params["COM_OF_LOSS_T"]):
+                self._offboard_lost(now, state)
+
+    def _update_land_detector(self, now: float, state: RigidBodyState, thrust_cmd: float) -> None:
+        hover = self.params["MPC_THR_HOVER"]
+        near_ground = state.position[2] > -0.05 and abs(state.velocity[2]) < 0.2
+        low_thrust = thrust_cmd < 0.7 * hover or not self.armed
+        if near_ground and low_thrust:
+            if self._maybe_landed_since is None:
+                self._maybe_landed_since = now
+            if not self.landed and now - self._maybe_landed_since >= 0.3:
+                self.landed = True
+                self._landed_since = now
+                self._say(mavlink.MAV_SEVERITY_INFO, "Landing detected")
+        else:
+            self._maybe_landed_since = None
+            if self.landed and (state.position[2] < -0.1 or not near_ground):
+                self.landed = False
+                self._flew_since_arming = True
+                if self.armed:
+                    self._say(mavlink.MAV_SEVERITY_INFO, "Takeoff detected")
+
+    def _offboard_lost(self, now: float, state: RigidBodyState) -> None:
+        action = int(self.params["COM_OBL_RC_ACT"])
+        self.failsafe = True
+        names = {3: "Return", 4: "Land", 6: "Terminate", 7: "Disarm"}
+        self._say(
+            mavlink.MAV_SEVERITY_CRITICAL,
+            f"Failsafe activated: offboard signal lost, {names.get(action, 'Hold')}",
+        )
+        if action == 3 and not self.landed:
+            self._set_mode(FlightMode.RTL, now, state)
+        elif action == 4:
+            self._set_mode(FlightMode.LAND, now, state)
+        elif action == 6:
+            self.terminate()
+        elif action == 7:
+            self._disarm("Disarmed by failsafe")
+        else:
+            # 0 Position, 1 Altitude, 2 Stabilized need RC; without it PX4 falls back to Hold.
+            self._set_mode(FlightMode.HOLD, now, state)
+
+    def battery_check(self, remaining: float, state: RigidBodyState) -> None:
+        P = self.params
+        level = (
+            3
+            if remaining <= P["BAT_EMERGEN_THR"]
+            else 2
+            if remaining <= P["BAT_CRIT_THR"]
+            else 1
+            if remaining <= P["BAT_LOW_THR"]
+            else 0
+        )
+        if level <= self._battery_warned:
+            return
+        self._battery_warned = level
+        name = {1: "Low", 2: "Critical", 3: "Emergency"}[level]
+        self._say(
+            mavlink.MAV_SEVERITY_WARNING if level == 1 else mavlink.MAV_SEVERITY_CRITICAL,
+            f"{name} battery level",
+        )
+        act = int(P["COM_LOW_BAT_ACT"])
+        if not self.armed or self.landed or act == 0:
+            return
+        if level >= 2 or act in (1, 3):
+            if act == 2 or level == 3:
+                self._set_mode(FlightMode.LAND, self._now, state)
+            else:
+                self._set_mode(FlightMode.RTL, self._now, state)
+            self.failsafe = True
+
+    # ---- what to fly ---------------------------------------------------------
+    @property
+    def landed_state(self) -> int:
+        if self.landed:
+            return LandedState.ON_GROUND
+        if self.mode == FlightMode.TAKEOFF:
+            return LandedState.TAKEOFF
+        if self.mode == FlightMode.LAND or (
+            self.mode == FlightMode.RTL and self._rtl_phase == "land"
+        ):
+            return LandedState.LANDING
+        return LandedState.IN_AIR
+
+    def demand(self, state: RigidBodyState) -> tuple[Demand, bool]:
+        """(setpoint for the controllers, whether auto-mode cruise limits apply)."""
+        if not self.armed:
+            return MotorsOff(), False
+        mode = self.mode
+        if mode == FlightMode.OFFBOARD:
+            sp = self.offboard.setpoint
+            if isinstance(sp, TrajectorySetpoint) and not math.isfinite(sp.yaw):
+                if math.isfinite(sp.yawspeed):
+                    self._last_yaw = self._yaw(state)
+                sp = TrajectorySetpoint(
+                    sp.position,
+                    sp.velocity,
+                    sp.acceleration,
+                    self._offboard_yaw(state, sp),
+                    sp.yawspeed,
+                )
+            elif isinstance(sp, TrajectorySetpoint):
+                self._last_yaw = sp.yaw
+            return (sp if sp is not None else Idle()), False
+        if mode == FlightMode.TAKEOFF:
+            tgt = self._takeoff_target
+            if state.position[2] - tgt[2] < 0.2 and not self.landed:
+                self._hold_target = tgt
+                self._set_mode(FlightMode.HOLD, self._now, state)
+                self._hold_target = tgt
+                return self._hold_setpoint(), True
+            climb = min(self.params["MPC_TKO_SPEED"], self.params["MPC_Z_VEL_MAX_UP"])
+            dz = tgt[2] - state.position[2]
+            vz = max(-climb, min(climb, dz * self.params["MPC_Z_P"]))
+            return TrajectorySetpoint(
+                (tgt[0], tgt[1], NAN), (NAN, NAN, vz), yaw=self._hold_yaw
+            ), True
+        if mode == FlightMode.LAND or (mode == FlightMode.RTL and self._rtl_phase == "land"):
+            return (Idle() if self.landed else self._land_setpoint()), True
+        if mode == FlightMode.RTL:
+            return self._rtl_setpoint(state), True
+        # HOLD (and anything else): hold a point; on the ground, idle.
+        if self.landed:
+            return Idle(), False
+        return self._hold_setpoint(), True
+
+    def _offboard_yaw(self, state: RigidBodyState, sp: TrajectorySetpoint) -> float:
+        if math.isfinite(sp.yawspeed):
+            return NAN
+        return self._last_yaw
+
+    def _hold_setpoint(self) -> TrajectorySetpoint:
+        return TrajectorySetpoint(self._hold_target, yaw=self._hold_yaw)
+
+    def _land_setpoint(self) -> TrajectorySetpoint:
+        return TrajectorySetpoint(
+            (self._land_xy[0], self._land_xy[1], NAN),
+            (NAN, NAN, self.params["MPC_LAND_SPEED"]),
+            yaw=self._hold_yaw,
+        )
+
+    def _rtl_setpoint(self, state: RigidBodyState) -> TrajectorySetpoint:
+        P = self.params
+        ret_z = min(self.home[2] - P["RTL_RETURN_ALT"], state.position[2])
+        if self._rtl_phase == "climb":
+            ret_z = min(self.home[2] - P["RTL_RETURN_ALT"], self._hold_target[2])
+            if abs(state.position[2] - ret_z) < 0.3:
+                self._rtl_phase = "return"
+                self._hold_target = (self.home[0], self.home[1], ret_z)
+                self._say(mavlink.MAV_SEVERITY_INFO, "RTL: return at altitude")
+            return TrajectorySetpoint(
+                (self._hold_target[0], self._hold_target[1], ret_z), yaw=self._hold_yaw
+            )
+        if self._rtl_phase == "return":
+            tx, ty, tz = self._hold_target
+            if math.hypot(state.position[0] - tx, state.position[1] - ty) < 0.3:
+                self._rtl_phase = "land"
+                self._land_xy = (tx, ty)
+                self._say(mavlink.MAV_SEVERITY_INFO, "RTL: land")
+            return TrajectorySetpoint((tx, ty, tz), yaw=self._hold_yaw)
+        return self._land_setpoint()
+
+
+_MODE_NAMES = {
+    FlightMode.HOLD: "Hold",
+    FlightMode.TAKEOFF: "Takeoff",
+    FlightMode.LAND: "Land",
+    FlightMode.RTL: "Return",
+    FlightMode.OFFBOARD: "Offboard",
+    FlightMode.MISSION: "Mission",
+}

@@ -1,0 +1,419 @@
+"""The vehicle's MAVLink side: UDP links, input validation and message handling.
+
+Two links as in PX4 SITL (offboard/API and GCS). Each answers whatever
+address it last heard a valid frame from. Anything malformed, foreign or out
+of range is dropped and counted, never applied and never fatal.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import socket
+import struct
+from collections import Counter
+from dataclasses import dataclass, field
+
+from protocol.geodesy import GeoOrigin
+from protocol.mavlink import mavlink
+from protocol.px4 import FlightMode
+
+from . import commander as cmdr
+from .control import AttitudeSetpoint, RatesSetpoint, TrajectorySetpoint
+from .params import ParamError, decode_bytewise, encode_bytewise
+from .rotation import q_normalized, q_to_euler
+from .telemetry import StreamTable, TelemetryBuilder
+from .vehicle import VehicleModel
+
+log = logging.getLogger(__name__)
+M = mavlink
+NAN = math.nan
+
+# SET_POSITION_TARGET_LOCAL_NED type_mask bits (1 = ignore).
+_POS = (1, 2, 4)
+_VEL = (8, 16, 32)
+_ACC = (64, 128, 256)
+_FORCE = 512
+_YAW = 1024
+_YAW_RATE = 2048
+_MAX_POS_M = 1.0e4
+_MAX_VEL = 50.0
+_MAX_ACC = 50.0
+_MAX_RATE = 20.0
+
+
+class Rejected(ValueError):
+    """An input that is well formed MAVLink but must not be applied."""
+
+
+@dataclass
+class Link:
+    """One UDP MAVLink link of the vehicle."""
+
+    name: str
+    sock: socket.socket
+    remote: tuple[str, int]
+    sysid: int
+    streams: StreamTable
+    compid: int = M.MAV_COMP_ID_AUTOPILOT1
+    stats: Counter = field(default_factory=Counter)
+
+    def __post_init__(self) -> None:
+        self.mav = M.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)
+        self.mav.robust_parsing = True
+        self._parser = M.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)
+        self._parser.robust_parsing = True
+
+    def send(self, msg: M.MAVLink_message) -> None:
+        try:
+            self.sock.sendto(msg.pack(self.mav), self.remote)
+            self.stats["tx"] += 1
+        except OSError:
+            # Nobody listening yet (ICMP port unreachable) or buffer full: UDP drops.
+            self.stats["tx_error"] += 1
+
+    def parse(self, data: bytes, addr: tuple[str, int]) -> list[M.MAVLink_message]:
+        """Frames of one datagram; a datagram never carries over into the next."""
+        try:
+            msgs = self._parser.parse_buffer(data) or []
+        except Exception:  # pymavlink raises on some malformed frames despite robust parsing
+            msgs = []
+            self.stats["bad_frame"] += 1
+        p = self._parser
+        p.buf = bytearray()
+        p.buf_index = 0
+        p.expected_length = M.HEADER_LEN_V1 + 2
+        good = []
+        for m in msgs:
+            t = m.get_type()
+            if t == "BAD_DATA" or t.startswith("UNKNOWN"):
+                self.stats["bad_frame" if t == "BAD_DATA" else "unknown_msg"] += 1
+                continue
+            good.append(m)
+        if good:
+            self.remote = addr
+            self.stats["rx"] += len(good)
+        return good
+
+
+class MessageHandler:
+    """Applies incoming MAVLink to the vehicle model and answers on the asking link."""
+
+    def __init__(
+        self,
+        vehicle: VehicleModel,
+        telemetry: TelemetryBuilder,
+        origin: GeoOrigin,
+        home_en: tuple[float, float],
+        sysid: int,
+    ) -> None:
+        self.v = vehicle
+        self.tm = telemetry
+        self.origin = origin
+        self.home_en = home_en
+        self.sysid = sysid
+        self.compid = M.MAV_COMP_ID_AUTOPILOT1
+        self.rejected: Counter = Counter()
+
+    # -- entry point --
+    def handle(self, link: Link, msg: M.MAVLink_message) -> None:
+        t = msg.get_type()
+        fn = getattr(self, "on_" + t.lower(), None)
+        if fn is None:
+            return
+        if not self._for_us(msg):
+            return
+        try:
+            fn(link, msg)
+        except Rejected as e:
+            self.rejected[t] += 1
+            link.stats["rejected"] += 1
+            log.debug("rejected %s: %s", t, e)
+        except Exception:  # never let one message take the vehicle down
+            self.rejected[t] += 1
+            link.stats["handler_error"] += 1
+            log.exception("error handling %s", t)
+
+    def _for_us(self, msg: M.MAVLink_message) -> bool:
+        ts = getattr(msg, "target_system", None)
+        if ts is not None and ts not in (0, self.sysid):
+            return False
+        tc = getattr(msg, "target_component", None)
+        return tc is None or tc in (0, self.compid)
+
+    # -- simple protocol services --
+    def on_ping(self, link: Link, m) -> None:
+        if m.target_system == 0:  # a request; answers have our id as target
+            link.send(
+                M.MAVLink_ping_message(m.time_usec, m.seq, m.get_srcSystem(), m.get_srcComponent())
+            )
+
+    def on_timesync(self, link: Link, m) -> None:
+        if m.tc1 == 0:
+            link.send(
+                M.MAVLink_timesync_message(
+                    int(self.v.now * 1e9), m.ts1, m.get_srcSystem(), m.get_srcComponent()
+                )
+            )
+
+    def on_mission_request_list(self, link: Link, m) -> None:
+        link.send(
+            M.MAVLink_mission_count_message(
+                m.get_srcSystem(), m.get_srcComponent(), 0, getattr(m, "mission_type", 0), 0
+            )
+        )
+
+    def on_mission_count(self, link: Link, m) -> None:
+        result = M.MAV_MISSION_ACCEPTED if m.count == 0 else M.MAV_MISSION_UNSUPPORTED
+        link.send(
+            M.MAVLink_mission_ack_message(
+                m.get_srcSystem(), m.get_srcComponent(), result, getattr(m, "mission_type", 0), 0
+            )
+        )
+
+    def on_mission_clear_all(self, link: Link, m) -> None:
+        link.send(
+            M.MAVLink_mission_ack_message(
+                m.get_srcSystem(),
+                m.get_srcComponent(),
+                M.MAV_MISSION_ACCEPTED,
+                getattr(m, "mission_type", 0),
+                0,
+            )
+        )
+
+    # -- parameters --
+    def _param_value(self, name: str) -> M.MAVLink_message:
+        p = self.v.params
+        spec = p.spec(name)
+        return M.MAVLink_param_value_message(
+            name.encode(), encode_bytewise(p[name], spec.type), spec.type, len(p), p.index(name)
+        )
+
+    def on_param_request_list(self, link: Link, m) -> None:
+        for name in self.v.params.names():
+            link.send(self._param_value(name))
+
+    def on_param_request_read(self, link: Link, m) -> None:
+        p = self.v.params
+        if m.param_index >= 0:
+            if m.param_index >= len(p):
+                raise Rejected(f"param index {m.param_index} out of range")
+            name = p.name_at(m.param_index)
+        else:
+            name = _param_name(m.param_id)
+        try:
+            link.send(self._param_value(name))
+        except ParamError as e:
+            raise Rejected(str(e)) from None
+
+    def on_param_set(self, link: Link, m) -> None:
+        name = _param_name(m.param_id)
+        try:
+            spec = self.v.params.spec(name)
+        except ParamError as e:
+            raise Rejected(str(e)) from None
+        value = (
+            decode_bytewise(m.param_value, m.param_type)
+            if m.param_type == spec.type
+            else float(m.param_value)
+        )
+        try:
+            self.v.set_param(name, value)
+        except ParamError as e:
+            log.warning("PARAM_SET refused: %s", e)
+            link.send(self.tm.statustext(M.MAV_SEVERITY_WARNING, f"param {name} refused"))
+        # Always answer with what is stored: the client sees success or refusal.
+        link.send(self._param_value(name))
+
+    # -- setpoints --
+    def on_set_position_target_local_ned(self, link: Link, m) -> None:
+        self.v.offboard_setpoint(self._trajectory_setpoint(m))
+
+    def _trajectory_setpoint(self, m) -> TrajectorySetpoint:
+        mask = m.type_mask
+        if mask & _FORCE:
+            raise Rejected("force setpoints are not supported")
+        if m.coordinate_frame not in (M.MAV_FRAME_LOCAL_NED, M.MAV_FRAME_BODY_NED):
+            raise Rejected(f"frame {m.coordinate_frame} not supported")
+        pos = _vector(mask, _POS, (m.x, m.y, m.z), _MAX_POS_M, "position")
+        vel = _vector(mask, _VEL, (m.vx, m.vy, m.vz), _MAX_VEL, "velocity")
+        acc = _vector(mask, _ACC, (m.afx, m.afy, m.afz), _MAX_ACC, "acceleration")
+        yaw = NAN if mask & _YAW else _checked(m.yaw, 4 * math.pi, "yaw")
+        yaw_rate = NAN if mask & _YAW_RATE else _checked(m.yaw_rate, _MAX_RATE, "yaw rate")
+        if all(math.isnan(c) for c in pos + vel + acc) and math.isnan(yaw) and math.isnan(yaw_rate):
+            raise Rejected("setpoint ignores every field")
+        if m.coordinate_frame == M.MAV_FRAME_BODY_NED:
+            s = self.v.state
+            psi = q_to_euler(s.attitude)[2]
+            pos = _rotate_yaw(pos, psi)
+            if not math.isnan(pos[2]):
+                pos = (pos[0] + s.position[0], pos[1] + s.position[1], pos[2] + s.position[2])
+            elif not math.isnan(pos[0]):
+                pos = (pos[0] + s.position[0], pos[1] + s.position[1], NAN)
+            vel, acc = _rotate_yaw(vel, psi), _rotate_yaw(acc, psi)
+            if not math.isnan(yaw):
+                yaw += psi
+        return TrajectorySetpoint(pos, vel, acc, yaw, yaw_rate)
+
+    def on_set_attitude_target(self, link: Link, m) -> None:
+        mask = m.type_mask
+        if mask & 64:
+            raise Rejected("attitude setpoint without thrust")
+        thrust = m.thrust
+        if not (math.isfinite(thrust) and 0.0 <= thrust <= 1.0):
+            raise Rejected(f"thrust {thrust} outside [0, 1]")
+        rates = tuple(
+            0.0 if mask & bit else _checked(r, _MAX_RATE, "body rate")
+            for bit, r in zip(
+                (1, 2, 4), (m.body_roll_rate, m.body_pitch_rate, m.body_yaw_rate), strict=True
+            )
+        )
+        if mask & 128:
+            self.v.offboard_setpoint(RatesSetpoint(rates, thrust))
+            return
+        q = tuple(m.q)
+        if not all(math.isfinite(c) for c in q):
+            raise Rejected("attitude quaternion not finite")
+        n = math.sqrt(sum(c * c for c in q))
+        if not 0.9 <= n <= 1.1:
+            raise Rejected(f"attitude quaternion norm {n:.3f}")
+        yawspeed = NAN if mask & 4 else rates[2]
+        self.v.offboard_setpoint(AttitudeSetpoint(q_normalized(q), thrust, yawspeed))
+
+    def on_set_mode(self, link: Link, m) -> None:
+        if m.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            c = m.custom_mode
+            self.v.commander.set_mode((c >> 16) & 0xFF, (c >> 24) & 0xFF, self.v.state, self.v.now)
+
+    # -- commands --
+    def on_command_long(self, link: Link, m) -> None:
+        params = (m.param1, m.param2, m.param3, m.param4, m.param5, m.param6, m.param7)
+        self._command(link, m, m.command, params)
+
+    def on_command_int(self, link: Link, m) -> None:
+        lat = m.x / 1e7 if m.x != 0x7FFFFFFF else NAN
+        lon = m.y / 1e7 if m.y != 0x7FFFFFFF else NAN
+        params = (m.param1, m.param2, m.param3, m.param4, lat, lon, m.z)
+        self._command(link, m, m.command, params)
+
+    def _command(self, link: Link, m, command: int, p: tuple) -> None:
+        result, after = self._run_command(link, command, p)
+        link.send(
+            M.MAVLink_command_ack_message(
+                command, result, 0, 0, m.get_srcSystem(), m.get_srcComponent()
+            )
+        )
+        if after is not None:
+            after()
+
+    def _run_command(self, link: Link, command: int, p: tuple):
+        v, c = self.v, self.v.commander
+        s, now = v.state, v.now
+        if command == M.MAV_CMD_COMPONENT_ARM_DISARM:
+            if p[0] == 1.0:
+                return c.arm(s, now), None
+            if p[0] == 0.0:
+                return c.disarm(p[1] == cmdr.FORCE_DISARM_MAGIC, now), None
+            return cmdr.DENIED, None
+        if command == M.MAV_CMD_NAV_TAKEOFF:
+            return c.takeoff(s, now, p[6], self.origin.alt_m), None
+        if command == M.MAV_CMD_NAV_LAND:
+            return c.land(s, now), None
+        if command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            return c.return_to_launch(s, now), None
+        if command == M.MAV_CMD_DO_SET_MODE:
+            if not int(p[0]) & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+                return cmdr.DENIED, None
+            return c.set_mode(int(p[1]), int(p[2]), s, now), None
+        if command == M.MAV_CMD_DO_REPOSITION:
+            return c.reposition(s, now, self._reposition_target(p), _deg_or_nan(p[3])), None
+        if command == M.MAV_CMD_DO_FLIGHTTERMINATION:
+            return (c.terminate() if p[0] > 0.5 else cmdr.ACCEPTED), None
+        if command == M.MAV_CMD_DO_CHANGE_SPEED:
+            if math.isfinite(p[1]) and p[1] > 0:
+                v.set_param("MPC_XY_CRUISE", min(max(p[1], 3.0), 20.0))
+            return cmdr.ACCEPTED, None
+        if command == M.MAV_CMD_REQUEST_MESSAGE:
+            return self._request_message(link, int(p[0]) if math.isfinite(p[0]) else -1)
+        if command == M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+            return self._request_message(link, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+        if command == M.MAV_CMD_GET_HOME_POSITION:
+            return self._request_message(link, M.MAVLINK_MSG_ID_HOME_POSITION)
+        if command == M.MAV_CMD_SET_MESSAGE_INTERVAL:
+            return self._set_interval(link, p), None
+        if command == M.MAV_CMD_GET_MESSAGE_INTERVAL:
+            mid = int(p[0]) if math.isfinite(p[0]) else -1
+            iv = 1e6 if mid == M.MAVLINK_MSG_ID_HEARTBEAT else link.streams.interval_us(mid)
+            return cmdr.ACCEPTED, lambda: link.send(
+                M.MAVLink_message_interval_message(mid, int(iv))
+            )
+        return cmdr.UNSUPPORTED, None
+
+    def _request_message(self, link: Link, msg_id: int):
+        if not self.tm.can_build(msg_id):
+            return cmdr.DENIED, None
+        return cmdr.ACCEPTED, lambda: link.send(self.tm.build(msg_id))
+
+    def _set_interval(self, link: Link, p: tuple) -> int:
+        if not (math.isfinite(p[0]) and math.isfinite(p[1])):
+            return cmdr.DENIED
+        msg_id = int(p[0])
+        if msg_id == M.MAVLINK_MSG_ID_HEARTBEAT:
+            return cmdr.FAILED  # PX4's heartbeat rate is fixed
+        if not self.tm.can_build(msg_id) or msg_id == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
+            return cmdr.DENIED
+        return cmdr.ACCEPTED if link.streams.set_interval_us(msg_id, p[1]) else cmdr.DENIED
+
+    def _reposition_target(self, p: tuple) -> tuple[float, float, float]:
+        s = self.v.state
+        x, y, z = s.position
+        if math.isfinite(p[4]) and math.isfinite(p[5]):
+            if not (-90 <= p[4] <= 90 and -180 <= p[5] <= 180):
+                raise Rejected("reposition latitude/longitude out of range")
+            north, east = self.origin.project(p[4], p[5])
+            x, y = north - self.home_en[1], east - self.home_en[0]
+        if math.isfinite(p[6]):
+            z = self.origin.alt_m - p[6]
+        if max(abs(x), abs(y), abs(z)) > _MAX_POS_M:
+            raise Rejected("reposition target too far")
+        return (x, y, z)
+
+
+def _param_name(raw) -> str:
+    if isinstance(raw, bytes):
+        raw = raw.decode("ascii", "replace")
+    return raw.split("\x00", 1)[0].strip()
+
+
+def _checked(value: float, limit: float, what: str) -> float:
+    if not math.isfinite(value) or abs(value) > limit:
+        raise Rejected(f"{what} {value} not finite or beyond {limit}")
+    return float(value)
+
+
+def _vector(mask: int, bits: tuple[int, int, int], values, limit: float, what: str):
+    ignored = [bool(mask & b) for b in bits]
+    if ignored[0] != ignored[1]:
+        raise Rejected(f"{what}: x and y must come together")
+    return tuple(
+        NAN if ig else _checked(v, limit, what) for ig, v in zip(ignored, values, strict=True)
+    )
+
+
+def _rotate_yaw(v: tuple, psi: float) -> tuple:
+    if math.isnan(v[0]):
+        return v
+    c, s = math.cos(psi), math.sin(psi)
+    return (c * v[0] - s * v[1], s * v[0] + c * v[1], v[2])
+
+
+def _deg_or_nan(v: float) -> float:
+    return math.radians(v) if math.isfinite(v) else NAN
+
+
+def unpack_float_as_int(f: float) -> int:
+    return struct.unpack("<i", struct.pack("<f", f))[0]
+
+
+__all__ = ["Link", "MessageHandler", "Rejected", "FlightMode"]

@@ -1,0 +1,176 @@
+"""The vehicle's parameters: PX4 names, types and defaults.
+
+Values live in one ParamStore; controllers and the commander read them by name
+each time they need them, so a PARAM_SET takes effect at once, as in PX4.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import dataclass
+
+INT32 = 6  # MAV_PARAM_TYPE_INT32
+REAL32 = 9  # MAV_PARAM_TYPE_REAL32
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    name: str
+    type: int
+    default: float
+    minimum: float = -math.inf
+    maximum: float = math.inf
+    doc: str = ""
+
+
+_R, _I = REAL32, INT32
+
+SPECS: tuple[ParamSpec, ...] = (
+    # Multicopter position control
+    ParamSpec("MPC_XY_P", _R, 0.95, 0.0, 2.0, "horizontal position P gain"),
+    ParamSpec("MPC_Z_P", _R, 1.0, 0.0, 2.0, "vertical position P gain"),
+    ParamSpec("MPC_XY_VEL_P_ACC", _R, 1.8, 1.2, 5.0, "horizontal velocity P gain"),
+    ParamSpec("MPC_XY_VEL_I_ACC", _R, 0.4, 0.0, 60.0, "horizontal velocity I gain"),
+    ParamSpec("MPC_XY_VEL_D_ACC", _R, 0.2, 0.1, 2.0, "horizontal velocity D gain"),
+    ParamSpec("MPC_Z_VEL_P_ACC", _R, 4.0, 2.0, 15.0, "vertical velocity P gain"),
+    ParamSpec("MPC_Z_VEL_I_ACC", _R, 2.0, 0.2, 3.0, "vertical velocity I gain"),
+    ParamSpec("MPC_Z_VEL_D_ACC", _R, 0.0, 0.0, 2.0, "vertical velocity D gain"),
+    ParamSpec("MPC_XY_VEL_MAX", _R, 12.0, 0.0, 20.0, "maximum horizontal velocity"),
+    ParamSpec("MPC_XY_CRUISE", _R, 5.0, 3.0, 20.0, "cruise speed in auto modes"),
+    ParamSpec("MPC_Z_VEL_MAX_UP", _R, 3.0, 0.5, 8.0, "maximum ascent velocity"),
+    ParamSpec("MPC_Z_VEL_MAX_DN", _R, 1.5, 0.5, 4.0, "maximum descent velocity"),
+    ParamSpec("MPC_ACC_HOR", _R, 3.0, 2.0, 15.0, "horizontal acceleration in auto modes"),
+    ParamSpec("MPC_TILTMAX_AIR", _R, 45.0, 20.0, 89.0, "maximum tilt in air, deg"),
+    ParamSpec("MPC_THR_HOVER", _R, 0.5, 0.1, 0.8, "hover thrust"),
+    ParamSpec("MPC_THR_MIN", _R, 0.12, 0.05, 0.5, "minimum collective thrust in air"),
+    ParamSpec("MPC_THR_MAX", _R, 1.0, 0.0, 1.0, "maximum collective thrust"),
+    ParamSpec("MPC_LAND_SPEED", _R, 0.7, 0.6, 4.0, "landing descent speed"),
+    ParamSpec("MPC_TKO_SPEED", _R, 1.5, 1.0, 5.0, "takeoff climb speed"),
+    # Attitude and rate control
+    ParamSpec("MC_ROLL_P", _R, 4.0, 0.0, 12.0),
+    ParamSpec("MC_PITCH_P", _R, 4.0, 0.0, 12.0),
+    ParamSpec("MC_YAW_P", _R, 2.8, 0.0, 5.0),
+    ParamSpec("MC_YAW_WEIGHT", _R, 0.4, 0.0, 1.0),
+    ParamSpec("MC_ROLLRATE_MAX", _R, 220.0, 0.0, 1800.0, "deg/s"),
+    ParamSpec("MC_PITCHRATE_MAX", _R, 220.0, 0.0, 1800.0, "deg/s"),
+    ParamSpec("MC_YAWRATE_MAX", _R, 200.0, 0.0, 1800.0, "deg/s"),
+    ParamSpec("MC_ROLLRATE_P", _R, 0.15, 0.01, 0.5),
+    ParamSpec("MC_ROLLRATE_I", _R, 0.2, 0.0, 1.0),
+    ParamSpec("MC_ROLLRATE_D", _R, 0.003, 0.0, 0.01),
+    ParamSpec("MC_RR_INT_LIM", _R, 0.3, 0.0, 1.0),
+    ParamSpec("MC_PITCHRATE_P", _R, 0.15, 0.01, 0.6),
+    ParamSpec("MC_PITCHRATE_I", _R, 0.2, 0.0, 1.0),
+    ParamSpec("MC_PITCHRATE_D", _R, 0.003, 0.0, 0.01),
+    ParamSpec("MC_PR_INT_LIM", _R, 0.3, 0.0, 1.0),
+    ParamSpec("MC_YAWRATE_P", _R, 0.2, 0.0, 0.6),
+    ParamSpec("MC_YAWRATE_I", _R, 0.1, 0.0, 0.6),
+    ParamSpec("MC_YR_INT_LIM", _R, 0.3, 0.0, 1.0),
+    # Commander and failsafes
+    ParamSpec("COM_DISARM_LAND", _R, 2.0, -1.0, 20.0, "auto-disarm after landing, s"),
+    ParamSpec("COM_DISARM_PRFLT", _R, 10.0, -1.0, 20.0, "auto-disarm if no takeoff, s"),
+    ParamSpec("COM_OF_LOSS_T", _R, 1.0, 0.0, 60.0, "offboard loss timeout, s"),
+    ParamSpec("COM_OBL_RC_ACT", _I, 0, 0, 7, "offboard loss action"),
+    ParamSpec("COM_LOW_BAT_ACT", _I, 0, 0, 3, "0 warn, 1 RTL, 2 land, 3 RTL then land"),
+    ParamSpec("MIS_TAKEOFF_ALT", _R, 2.5, 0.0, 1000.0, "takeoff altitude above home"),
+    ParamSpec("RTL_RETURN_ALT", _R, 60.0, 0.0, 150.0, "RTL climb altitude above home"),
+    ParamSpec("RTL_DESCEND_ALT", _R, 30.0, 2.0, 100.0),
+    ParamSpec("NAV_ACC_RAD", _R, 10.0, 0.05, 200.0),
+    ParamSpec("GF_ACTION", _I, 2, 0, 5),
+    ParamSpec("GF_MAX_HOR_DIST", _R, 0.0, 0.0, 10000.0),
+    ParamSpec("GF_MAX_VER_DIST", _R, 0.0, 0.0, 10000.0),
+    # Battery
+    ParamSpec("BAT1_N_CELLS", _I, 4, 1, 16),
+    ParamSpec("BAT1_CAPACITY", _R, 5000.0, -1.0, 100000.0, "mAh"),
+    ParamSpec("BAT_LOW_THR", _R, 0.15, 0.12, 0.5),
+    ParamSpec("BAT_CRIT_THR", _R, 0.07, 0.05, 0.5),
+    ParamSpec("BAT_EMERGEN_THR", _R, 0.05, 0.03, 0.5),
+    # Simulation-in-hardware model (PX4 SIH names)
+    ParamSpec("SIH_MASS", _R, 1.0, 0.1, 50.0, "kg"),
+    ParamSpec("SIH_IXX", _R, 0.025, 0.0, 10.0, "kg m^2"),
+    ParamSpec("SIH_IYY", _R, 0.025, 0.0, 10.0, "kg m^2"),
+    ParamSpec("SIH_IZZ", _R, 0.030, 0.0, 10.0, "kg m^2"),
+    ParamSpec("SIH_T_MAX", _R, 5.0, 0.0, 100.0, "max thrust per rotor, N"),
+    ParamSpec("SIH_Q_MAX", _R, 0.1, 0.0, 10.0, "max torque per rotor, N m"),
+    ParamSpec("SIH_L_ROLL", _R, 0.2, 0.0, 2.0, "roll arm, m"),
+    ParamSpec("SIH_L_PITCH", _R, 0.2, 0.0, 2.0, "pitch arm, m"),
+    ParamSpec("SIH_KDV", _R, 1.0, 0.0, 10.0, "linear drag, N s/m"),
+    ParamSpec("SIH_KDW", _R, 0.025, 0.0, 10.0, "angular drag, N m s/rad"),
+    ParamSpec("SIH_T_TAU", _R, 0.05, 0.0, 1.0, "motor time constant, s"),
+    # Emulator extras (not PX4): collisions
+    ParamSpec("SIM_VEH_RADIUS", _R, 0.25, 0.0, 5.0, "vehicle radius for collisions, m"),
+    ParamSpec("SIM_CRASH_ON_COL", _I, 1, 0, 1, "1: a collision stops the motors"),
+    ParamSpec("MAV_SYS_ID", _I, 1, 1, 250),
+)
+
+_BY_NAME = {s.name: s for s in SPECS}
+
+
+class ParamError(ValueError):
+    """Unknown parameter or value out of range."""
+
+
+class ParamStore:
+    """Named parameter values, PX4 style: one table, fixed order, typed."""
+
+    def __init__(self) -> None:
+        self._values: dict[str, float] = {s.name: s.default for s in SPECS}
+        self._names = [s.name for s in SPECS]
+
+    def __getitem__(self, name: str) -> float:
+        return self._values[name]
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+    def names(self) -> list[str]:
+        return list(self._names)
+
+    def index(self, name: str) -> int:
+        return self._names.index(name)
+
+    def name_at(self, index: int) -> str:
+        return self._names[index]
+
+    def spec(self, name: str) -> ParamSpec:
+        try:
+            return _BY_NAME[name]
+        except KeyError:
+            raise ParamError(f"unknown parameter {name!r}") from None
+
+    def set(self, name: str, value: float) -> float:
+        """Store value (rounded for integers); returns what was stored."""
+        spec = self.spec(name)
+        value = float(value)
+        if not math.isfinite(value):
+            raise ParamError(f"{name}: value must be finite, got {value}")
+        if spec.type == INT32:
+            value = float(round(value))
+        if not spec.minimum <= value <= spec.maximum:
+            raise ParamError(f"{name}: {value:g} outside [{spec.minimum:g}, {spec.maximum:g}]")
+        self._values[name] = value
+        return value
+
+    def set_from_text(self, assignment: str) -> None:
+        """Apply NAME=VALUE (command-line form)."""
+        name, sep, text = assignment.partition("=")
+        if not sep:
+            raise ParamError(f"expected NAME=VALUE, got {assignment!r}")
+        try:
+            value = float(text)
+        except ValueError:
+            raise ParamError(f"{name}: not a number: {text!r}") from None
+        self.set(name.strip(), value)
+
+
+def encode_bytewise(value: float, param_type: int) -> float:
+    """PX4 puts an integer's bytes into PARAM_VALUE's float field unchanged."""
+    if param_type == INT32:
+        return struct.unpack("<f", struct.pack("<i", int(value)))[0]
+    return float(value)
+
+
+def decode_bytewise(raw: float, param_type: int) -> float:
+    if param_type == INT32:
+        return float(struct.unpack("<i", struct.pack("<f", raw))[0])
+    return float(raw)

@@ -1,0 +1,360 @@
+"""MAVLink messages built from the vehicle model, and the per-link stream table.
+
+Rates are in simulation time, like PX4 SITL's streams under a speed factor.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+from protocol.geodesy import GeoOrigin
+from protocol.mavlink import mavlink
+from protocol.px4 import FlightMode
+
+from .commander import LandedState
+from .rotation import q_to_euler
+from .vehicle import VehicleModel
+
+M = mavlink
+
+# Default stream rates (Hz, simulation time), from PX4's mavlink_main.cpp modes.
+ONBOARD_RATES: dict[int, float] = {
+    M.MAVLINK_MSG_ID_ATTITUDE: 100.0,
+    M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 50.0,
+    M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 30.0,
+    M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 50.0,
+    M.MAVLINK_MSG_ID_ALTITUDE: 10.0,
+    M.MAVLINK_MSG_ID_SYS_STATUS: 5.0,
+    M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 5.0,
+    M.MAVLINK_MSG_ID_GPS_RAW_INT: 5.0,
+    M.MAVLINK_MSG_ID_BATTERY_STATUS: 0.5,
+    M.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
+    M.MAVLINK_MSG_ID_SYSTEM_TIME: 1.0,
+    M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: 0.1,
+}
+NORMAL_RATES: dict[int, float] = {
+    M.MAVLINK_MSG_ID_ATTITUDE: 15.0,
+    M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 10.0,
+    M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 1.0,
+    M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 5.0,
+    M.MAVLINK_MSG_ID_ALTITUDE: 1.0,
+    M.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
+    M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0,
+    M.MAVLINK_MSG_ID_GPS_RAW_INT: 1.0,
+    M.MAVLINK_MSG_ID_VFR_HUD: 4.0,
+    M.MAVLINK_MSG_ID_BATTERY_STATUS: 0.5,
+    M.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
+    M.MAVLINK_MSG_ID_SYSTEM_TIME: 1.0,
+    M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: 0.1,
+}
+HEARTBEAT_INTERVAL_S = 1.0
+
+_SENSORS = (
+    M.MAV_SYS_STATUS_SENSOR_3D_GYRO
+    | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+    | M.MAV_SYS_STATUS_SENSOR_3D_MAG
+    | M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+    | M.MAV_SYS_STATUS_SENSOR_GPS
+    | M.MAV_SYS_STATUS_AHRS
+    | M.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+    | M.MAV_SYS_STATUS_SENSOR_BATTERY
+)
+
+CAPABILITIES = (
+    M.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
+    | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+    | M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+    | M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+    | M.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
+    | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+    | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+)
+FLIGHT_SW_VERSION = (1 << 24) | (15 << 16) | (0 << 8) | 255  # 1.15.0 release
+
+
+@dataclass
+class StreamTable:
+    """Which message goes out how often on one link; SET_MESSAGE_INTERVAL edits it."""
+
+    defaults: dict[int, float]
+    intervals: dict[int, float] = field(default_factory=dict)  # s; inf = off
+    next_due: dict[int, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for msg_id, hz in self.defaults.items():
+            self.intervals[msg_id] = 1.0 / hz
+
+    def set_interval_us(self, msg_id: int, interval_us: float) -> bool:
+        """MAVLink semantics: -1 stops, 0 restores the default, else microseconds."""
+        if interval_us == -1:
+            self.intervals[msg_id] = math.inf
+        elif interval_us == 0:
+            hz = self.defaults.get(msg_id)
+            if hz is None:
+                self.intervals.pop(msg_id, None)
+            else:
+                self.intervals[msg_id] = 1.0 / hz
+        elif interval_us > 0:
+            self.intervals[msg_id] = max(interval_us * 1e-6, 1e-3)
+        else:
+            return False
+        self.next_due.pop(msg_id, None)
+        return True
+
+    def interval_us(self, msg_id: int) -> float:
+        iv = self.intervals.get(msg_id, math.inf)
+        return -1.0 if math.isinf(iv) else iv * 1e6
+
+    def due(self, now: float) -> list[int]:
+        out = []
+        for msg_id, iv in self.intervals.items():
+            if math.isinf(iv):
+                continue
+            nd = self.next_due.get(msg_id, now)
+            if now >= nd:
+                out.append(msg_id)
+                # Advance on a fixed grid; skip missed slots instead of bursting.
+                nxt = nd + iv
+                self.next_due[msg_id] = nxt if nxt > now else now + iv
+        return out
+
+
+class TelemetryBuilder:
+    """Encodes the vehicle's state as PX4 would report it."""
+
+    def __init__(
+        self, vehicle: VehicleModel, sysid: int, origin: GeoOrigin, home_en: tuple[float, float]
+    ) -> None:
+        self.v = vehicle
+        self.sysid = sysid
+        self.origin = origin
+        self.home_en = home_en  # spawn point in world ENU (east, north), m
+        self.uid = 0x55AA000000000000 | sysid
+        self._builders = {
+            M.MAVLINK_MSG_ID_HEARTBEAT: self.heartbeat,
+            M.MAVLINK_MSG_ID_SYS_STATUS: self.sys_status,
+            M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: self.extended_sys_state,
+            M.MAVLINK_MSG_ID_ATTITUDE: self.attitude,
+            M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: self.attitude_quaternion,
+            M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: self.local_position_ned,
+            M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: self.global_position_int,
+            M.MAVLINK_MSG_ID_GPS_RAW_INT: self.gps_raw_int,
+            M.MAVLINK_MSG_ID_ALTITUDE: self.altitude,
+            M.MAVLINK_MSG_ID_BATTERY_STATUS: self.battery_status,
+            M.MAVLINK_MSG_ID_HOME_POSITION: self.home_position,
+            M.MAVLINK_MSG_ID_SYSTEM_TIME: self.system_time,
+            M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: self.gps_global_origin,
+            M.MAVLINK_MSG_ID_VFR_HUD: self.vfr_hud,
+            M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self.autopilot_version,
+        }
+
+    def can_build(self, msg_id: int) -> bool:
+        return msg_id in self._builders
+
+    def build(self, msg_id: int) -> M.MAVLink_message:
+        return self._builders[msg_id]()
+
+    # -- helpers --
+    def _boot_ms(self) -> int:
+        return int(self.v.now * 1000.0) & 0xFFFFFFFF
+
+    def _usec(self) -> int:
+        return int(self.v.now * 1e6)
+
+    def world_of_local(self, x: float, y: float) -> tuple[float, float]:
+        """Local NED (x north, y east) -> world (north, east) around the origin."""
+        return self.home_en[1] + x, self.home_en[0] + y
+
+    def _latlon_e7(self, x: float, y: float) -> tuple[int, int]:
+        n, e = self.world_of_local(x, y)
+        lat, lon = self.origin.reproject(n, e)
+        return int(round(lat * 1e7)), int(round(lon * 1e7))
+
+    # -- messages --
+    def heartbeat(self) -> M.MAVLink_message:
+        c = self.v.commander
+        base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        if c.armed:
+            base |= M.MAV_MODE_FLAG_SAFETY_ARMED
+        if c.mode.is_auto_or_offboard:
+            base |= (
+                M.MAV_MODE_FLAG_AUTO_ENABLED
+                | M.MAV_MODE_FLAG_GUIDED_ENABLED
+                | M.MAV_MODE_FLAG_STABILIZE_ENABLED
+            )
+        if c.terminated:
+            status = M.MAV_STATE_EMERGENCY
+        elif c.armed and c.failsafe:
+            status = M.MAV_STATE_CRITICAL
+        elif c.armed:
+            status = M.MAV_STATE_ACTIVE
+        else:
+            status = M.MAV_STATE_STANDBY
+        return M.MAVLink_heartbeat_message(
+            M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4, base, int(c.mode), status, 3
+        )
+
+    def sys_status(self) -> M.MAVLink_message:
+        health = _SENSORS
+        if not self.v.commander.terminated:
+            health |= M.MAV_SYS_STATUS_PREARM_CHECK
+        present = _SENSORS | M.MAV_SYS_STATUS_PREARM_CHECK
+        b = self.v.battery
+        return M.MAVLink_sys_status_message(
+            present,
+            present,
+            health,
+            200,
+            int(b.voltage_v * 1000),
+            int(b.current_a * 100),
+            int(round(b.remaining * 100)),
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+        )
+
+    def extended_sys_state(self) -> M.MAVLink_message:
+        return M.MAVLink_extended_sys_state_message(
+            M.MAV_VTOL_STATE_UNDEFINED, self.v.commander.landed_state
+        )
+
+    def attitude(self) -> M.MAVLink_message:
+        s = self.v.state
+        r, p, y = q_to_euler(s.attitude)
+        return M.MAVLink_attitude_message(self._boot_ms(), r, p, y, *s.rates)
+
+    def attitude_quaternion(self) -> M.MAVLink_message:
+        s = self.v.state
+        return M.MAVLink_attitude_quaternion_message(
+            self._boot_ms(), *s.attitude, *s.rates, [0.0, 0.0, 0.0, 0.0]
+        )
+
+    def local_position_ned(self) -> M.MAVLink_message:
+        s = self.v.state
+        return M.MAVLink_local_position_ned_message(self._boot_ms(), *s.position, *s.velocity)
+
+    def global_position_int(self) -> M.MAVLink_message:
+        s = self.v.state
+        lat, lon = self._latlon_e7(s.position[0], s.position[1])
+        alt_mm = int(round((self.origin.alt_m - s.position[2]) * 1000))
+        rel_mm = int(round((self.v.commander.home[2] - s.position[2]) * 1000))
+        vx, vy, vz = (int(round(c * 100)) for c in s.velocity)
+        hdg = int(round(math.degrees(q_to_euler(s.attitude)[2]) % 360 * 100)) % 36000
+        return M.MAVLink_global_position_int_message(
+            self._boot_ms(), lat, lon, alt_mm, rel_mm, vx, vy, vz, hdg
+        )
+
+    def gps_raw_int(self) -> M.MAVLink_message:
+        s = self.v.state
+        lat, lon = self._latlon_e7(s.position[0], s.position[1])
+        alt_mm = int(round((self.origin.alt_m - s.position[2]) * 1000))
+        vel = int(round(math.hypot(s.velocity[0], s.velocity[1]) * 100))
+        cog = int(round(math.degrees(math.atan2(s.velocity[1], s.velocity[0])) % 360 * 100)) % 36000
+        return M.MAVLink_gps_raw_int_message(
+            self._usec(),
+            M.GPS_FIX_TYPE_3D_FIX,
+            lat,
+            lon,
+            alt_mm,
+            70,
+            90,
+            vel,
+            cog,
+            14,
+            alt_mm,
+            300,
+            400,
+            200,
+            500,
+            0,
+        )
+
+    def altitude(self) -> M.MAVLink_message:
+        s = self.v.state
+        amsl = self.origin.alt_m - s.position[2]
+        rel = self.v.commander.home[2] - s.position[2]
+        return M.MAVLink_altitude_message(
+            self._usec(), amsl, amsl, -s.position[2], rel, math.nan, -s.position[2]
+        )
+
+    def battery_status(self) -> M.MAVLink_message:
+        b = self.v.battery
+        cell_mv = int(b.cell_voltage_v * 1000)
+        cells = [cell_mv] * b.cells + [65535] * (10 - b.cells)
+        return M.MAVLink_battery_status_message(
+            0,
+            M.MAV_BATTERY_FUNCTION_ALL,
+            M.MAV_BATTERY_TYPE_LIPO,
+            32767,
+            cells,
+            int(b.current_a * 100),
+            int(b.consumed_mah),
+            -1,
+            int(round(b.remaining * 100)),
+            0,
+            M.MAV_BATTERY_CHARGE_STATE_OK,
+            [0, 0, 0, 0],
+            0,
+            0,
+        )
+
+    def home_position(self) -> M.MAVLink_message:
+        h = self.v.commander.home
+        lat, lon = self._latlon_e7(h[0], h[1])
+        alt_mm = int(round((self.origin.alt_m - h[2]) * 1000))
+        return M.MAVLink_home_position_message(
+            lat, lon, alt_mm, h[0], h[1], h[2], [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, self._usec()
+        )
+
+    def gps_global_origin(self) -> M.MAVLink_message:
+        lat, lon = self._latlon_e7(0.0, 0.0)
+        return M.MAVLink_gps_global_origin_message(
+            lat, lon, int(round(self.origin.alt_m * 1000)), self._usec()
+        )
+
+    def system_time(self) -> M.MAVLink_message:
+        return M.MAVLink_system_time_message(int(time.time() * 1e6), self._boot_ms())
+
+    def vfr_hud(self) -> M.MAVLink_message:
+        s = self.v.state
+        speed = math.hypot(s.velocity[0], s.velocity[1])
+        hdg = int(math.degrees(q_to_euler(s.attitude)[2]) % 360)
+        thr = int(round(self.v.thrust_cmd * 100))
+        return M.MAVLink_vfr_hud_message(
+            speed, speed, hdg, thr, self.origin.alt_m - s.position[2], -s.velocity[2]
+        )
+
+    def autopilot_version(self) -> M.MAVLink_message:
+        return M.MAVLink_autopilot_version_message(
+            CAPABILITIES,
+            FLIGHT_SW_VERSION,
+            0,
+            0,
+            0,
+            [0] * 8,
+            [0] * 8,
+            [0] * 8,
+            0x26AC,
+            0x0016,
+            self.uid,
+            list(self.uid.to_bytes(8, "little")) + [0] * 10,
+        )
+
+    def statustext(self, severity: int, text: str) -> M.MAVLink_message:
+        return M.MAVLink_statustext_message(severity, text[:50].encode(), 0, 0)
+
+
+def mode_name(mode: FlightMode) -> str:
+    return mode.name
+
+
+__all__ = ["LandedState", "NORMAL_RATES", "ONBOARD_RATES", "StreamTable", "TelemetryBuilder"]
