@@ -151,15 +151,13 @@ class MessageHandler:
     def on_timesync(self, link: Link, m) -> None:
         if m.tc1 == 0:
             link.send(
-                M.MAVLink_timesync_message(
-                    int(self.v.now * 1e9), m.ts1, m.get_srcSystem(), m.get_srcComponent()
-                )
+                M.MAVLink_timesync_message(int(self.v.now * 1e9), m.ts1)
             )
 
     def on_mission_request_list(self, link: Link, m) -> None:
         link.send(
             M.MAVLink_mission_count_message(
-                m.get_srcSystem(), m.get_srcComponent(), 0, getattr(m, "mission_type", 0), 0
+                m.get_srcSystem(), m.get_srcComponent(), 0, getattr(m, "mission_type", 0)
             )
         )
 
@@ -167,7 +165,7 @@ class MessageHandler:
         result = M.MAV_MISSION_ACCEPTED if m.count == 0 else M.MAV_MISSION_UNSUPPORTED
         link.send(
             M.MAVLink_mission_ack_message(
-                m.get_srcSystem(), m.get_srcComponent(), result, getattr(m, "mission_type", 0), 0
+                m.get_srcSystem(), m.get_srcComponent(), result, getattr(m, "mission_type", 0)
             )
         )
 

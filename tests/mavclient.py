@@ -1,0 +1,135 @@
+"""A small pymavlink client for tests: waits on messages, sends commands and setpoint streams.
+
+It talks to a vehicle exactly as a GCS would, over real UDP on loopback.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections.abc import Callable
+
+from protocol.mavlink import mavlink, mavutil
+
+M = mavlink
+
+
+class MavClient:
+    def __init__(self, port: int, sysid: int = 1) -> None:
+        self.conn = mavutil.mavlink_connection(
+            f"udpin:127.0.0.1:{port}", source_system=245, source_component=190
+        )
+        self.sysid = sysid
+        self.lock = threading.Lock()
+        self.last: dict[str, object] = {}
+        self.texts: list[str] = []
+
+    def close(self) -> None:
+        self.conn.close()
+
+    def recv(self, timeout: float):
+        m = self.conn.recv_match(blocking=True, timeout=timeout)
+        if m is not None:
+            self.last[m.get_type()] = m
+            if m.get_type() == "STATUSTEXT":
+                self.texts.append(m.text)
+        return m
+
+    def wait(
+        self,
+        mtype: str | tuple[str, ...],
+        timeout: float = 10.0,
+        cond: Callable[[object], bool] | None = None,
+    ):
+        types = (mtype,) if isinstance(mtype, str) else mtype
+        deadline = time.monotonic() + timeout
+        while (left := deadline - time.monotonic()) > 0:
+            m = self.recv(min(left, 0.5))
+            if m is None or m.get_type() not in types:
+                continue
+            if m.get_srcSystem() != self.sysid:
+                continue
+            if cond is None or cond(m):
+                return m
+        raise TimeoutError(f"no {types} within {timeout} s")
+
+    def heartbeat(self) -> None:
+        """Say hello as a GCS: the vehicle answers the address it heard last."""
+        self.send(M.MAVLink_heartbeat_message(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3))
+
+    def send(self, msg) -> None:
+        with self.lock:
+            self.conn.mav.send(msg)
+
+    def command(self, command: int, *params: float, timeout: float = 0.5, tries: int = 3) -> int:
+        p = list(params) + [0.0] * (7 - len(params))
+        for _ in range(tries):
+            self.send(M.MAVLink_command_long_message(self.sysid, 1, command, 0, *p))
+            try:
+                ack = self.wait("COMMAND_ACK", timeout, lambda a: a.command == command)
+                return ack.result
+            except TimeoutError:
+                continue
+        raise TimeoutError(f"no COMMAND_ACK for {command}")
+
+    def set_mode(self, main: int, sub: int = 0) -> int:
+        return self.command(M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub)
+
+    def boot_s(self) -> float:
+        """The vehicle's latest simulation time, from any timestamped message seen."""
+        m = self.wait(("ATTITUDE", "LOCAL_POSITION_NED"), 5.0)
+        return m.time_boot_ms / 1000.0
+
+
+class SetpointStream:
+    """Sends a (changeable) setpoint at a fixed wall rate from a thread."""
+
+    def __init__(self, client: MavClient, make: Callable[[], object], rate_hz: float) -> None:
+        self.client, self.make, self.period = client, make, 1.0 / rate_hz
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def __enter__(self) -> SetpointStream:
+        if not self._thread.is_alive() and not self._stop.is_set():
+            self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(2.0)
+
+    def _run(self) -> None:
+        while not self._stop.wait(self.period):
+            self.client.send(self.make())
+
+
+def position_target(
+    sysid: int,
+    x: float,
+    y: float,
+    z: float,
+    yaw: float = math.nan,
+    frame: int = M.MAV_FRAME_LOCAL_NED,
+):
+    mask = 0b0000_1101_1111_1000 if math.isnan(yaw) else 0b0000_1001_1111_1000
+    return M.MAVLink_set_position_target_local_ned_message(
+        0, sysid, 1, frame, mask, x, y, z, 0, 0, 0, 0, 0, 0, 0 if math.isnan(yaw) else yaw, 0
+    )
+
+
+def velocity_target(
+    sysid: int, vx: float, vy: float, vz: float, frame: int = M.MAV_FRAME_LOCAL_NED
+):
+    mask = 0b0000_1101_1100_0111  # use velocity only: position, acceleration, yaw, yaw rate ignored
+    return M.MAVLink_set_position_target_local_ned_message(
+        0, sysid, 1, frame, mask, 0, 0, 0, vx, vy, vz, 0, 0, 0, 0, 0
+    )
+
+
+def attitude_target(sysid: int, q: tuple[float, float, float, float], thrust: float):
+    return M.MAVLink_set_attitude_target_message(0, sysid, 1, 0b0000_0111, list(q), 0, 0, 0, thrust)
