@@ -1,0 +1,531 @@
+"""The simulated world, pure: how the target moves and how obstacles move.
+
+Targets (all ENU, SI):
+
+- ``StaticTarget(position)``
+- ``CircleTarget(centre, radius, speed, phase, direction)``: a horizontal circle at constant
+  speed (the paper's Fig. 7: centre (0, 0, 8), radius 4 m, 0.1 m/s); direction +1 is
+  counter-clockwise seen from above.
+- ``WaypointLoopTarget(waypoints, speed)``: straight lines through the waypoints and back to
+  the first, at constant speed.
+- ``EvasiveTarget(start, max_speed, bounds, ...)``: flees the nearest hunter at ``max_speed``
+  (within ``alert_radius``), sliding along the arena's walls, never leaving the bounds.
+
+Every motion has ``start() -> TargetState`` and ``advance(state, t, hunters) -> TargetState``
+(``t`` the new absolute simulation time, ``hunters`` an (N, 3) array of hunter positions).
+The analytic ones also have ``state_at(t)`` and ignore the state and the hunters.
+
+Obstacles move in straight lines at their velocity and bounce (elastically) inside the
+arena bounds: ``obstacle_at(obstacle, t, bounds)``, exact for any ``t``.
+
+``WorldDescription`` is the world a world process runs, with ``from_dict`` for world files
+and the scenario loader.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from protocol.payloads import Obstacle, PayloadError, Vec3
+
+_EPS = 1e-9
+
+
+class WorldError(ValueError):
+    """A world description that cannot be run; the message names the offending key."""
+
+
+def _vec3(value: Any, name: str) -> Vec3:
+    try:
+        items = [float(v) for v in value]
+    except (TypeError, ValueError):
+        raise WorldError(f"{name}: expected 3 numbers, got {value!r}") from None
+    if len(items) != 3 or not all(math.isfinite(v) for v in items):
+        raise WorldError(f"{name}: expected 3 finite numbers, got {value!r}")
+    return (items[0], items[1], items[2])
+
+
+def _number(value: Any, name: str, *, minimum: float | None = None, strict: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise WorldError(f"{name}: expected a finite number, got {value!r}")
+    value = float(value)
+    if minimum is not None and (value < minimum or (strict and value == minimum)):
+        raise WorldError(f"{name}: must be {'>' if strict else '>='} {minimum:g}, got {value:g}")
+    return value
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """The arena: an axis-aligned box from ``lower`` to ``upper`` (m, ENU)."""
+
+    lower: Vec3 = (-50.0, -50.0, 0.0)
+    upper: Vec3 = (50.0, 50.0, 50.0)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "lower", _vec3(self.lower, "bounds.lower"))
+        object.__setattr__(self, "upper", _vec3(self.upper, "bounds.upper"))
+        for i in range(3):
+            if not self.lower[i] < self.upper[i]:
+                raise WorldError(f"bounds: lower {self.lower} must be below upper {self.upper}")
+
+    def contains(self, point: ArrayLike, margin: float = 0.0) -> bool:
+        p = np.asarray(point, dtype=float)
+        lo = np.asarray(self.lower) + margin
+        hi = np.asarray(self.upper) - margin
+        return bool(np.all(p >= lo - _EPS) and np.all(p <= hi + _EPS))
+
+    def clamp(self, point: ArrayLike) -> np.ndarray:
+        return np.clip(np.asarray(point, dtype=float), self.lower, self.upper)
+
+    @property
+    def centre(self) -> Vec3:
+        return tuple((a + b) / 2.0 for a, b in zip(self.lower, self.upper, strict=True))  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
+class TargetState:
+    """The target at simulation time ``t``: position (m) and velocity (m/s), ENU."""
+
+    t: float
+    position: Vec3
+    velocity: Vec3 = (0.0, 0.0, 0.0)
+
+
+class TargetMotion(Protocol):
+    def start(self) -> TargetState: ...
+
+    def advance(
+        self, state: TargetState, t: float, hunters: ArrayLike | None = None
+    ) -> TargetState: ...
+
+
+class _Analytic:
+    """A motion given in closed form by ``state_at(t)``."""
+
+    def state_at(self, t: float) -> TargetState:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def start(self) -> TargetState:
+        return self.state_at(0.0)
+
+    def advance(
+        self, state: TargetState, t: float, hunters: ArrayLike | None = None
+    ) -> TargetState:
+        return self.state_at(t)
+
+
+@dataclass(frozen=True)
+class StaticTarget(_Analytic):
+    position: Vec3
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "position", _vec3(self.position, "target.position"))
+
+    def state_at(self, t: float) -> TargetState:
+        return TargetState(t, self.position)
+
+
+@dataclass(frozen=True)
+class CircleTarget(_Analytic):
+    """A horizontal circle: angle(t) = phase + direction * speed / radius * t."""
+
+    centre: Vec3
+    radius: float
+    speed: float
+    phase: float = 0.0
+    direction: int = 1
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "centre", _vec3(self.centre, "target.centre"))
+        _number(self.radius, "target.radius", minimum=0.0, strict=True)
+        _number(self.speed, "target.speed", minimum=0.0)
+        _number(self.phase, "target.phase")
+        if isinstance(self.direction, bool) or self.direction not in (1, -1):
+            raise WorldError(f"target.direction: must be 1 or -1, got {self.direction!r}")
+
+    def state_at(self, t: float) -> TargetState:
+        omega = self.direction * self.speed / self.radius
+        angle = self.phase + omega * t
+        c, s = math.cos(angle), math.sin(angle)
+        cx, cy, cz = self.centre
+        position = (cx + self.radius * c, cy + self.radius * s, cz)
+        velocity = (-self.radius * omega * s, self.radius * omega * c, 0.0)
+        return TargetState(t, position, velocity)
+
+
+@dataclass(frozen=True)
+class WaypointLoopTarget(_Analytic):
+    """Straight lines through the waypoints, back to the first, forever, at ``speed``."""
+
+    waypoints: tuple[Vec3, ...]
+    speed: float
+    _legs: tuple[tuple[Vec3, Vec3, float], ...] = field(init=False, repr=False, compare=False)
+    _starts: tuple[float, ...] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.waypoints, str | bytes) or not len(self.waypoints):
+            raise WorldError("target.waypoints: expected a list of at least one point")
+        points = tuple(_vec3(p, f"target.waypoints[{i}]") for i, p in enumerate(self.waypoints))
+        object.__setattr__(self, "waypoints", points)
+        _number(self.speed, "target.speed", minimum=0.0, strict=True)
+        # the loop's legs, without zero-length ones
+        legs: list[tuple[Vec3, Vec3, float]] = []
+        for i, a in enumerate(points):
+            b = points[(i + 1) % len(points)]
+            length = math.dist(a, b)
+            if length > _EPS:
+                legs.append((a, b, length))
+        starts = [0.0]
+        for _, _, length in legs:
+            starts.append(starts[-1] + length)
+        object.__setattr__(self, "_legs", tuple(legs))
+        object.__setattr__(self, "_starts", tuple(starts))
+
+    @property
+    def loop_length(self) -> float:
+        return self._starts[-1]
+
+    def state_at(self, t: float) -> TargetState:
+        legs = self._legs
+        if not legs:
+            return TargetState(t, self.waypoints[0])
+        starts = self._starts
+        s = math.fmod(self.speed * t, self.loop_length)
+        if s < 0.0:
+            s += self.loop_length
+        i = min(bisect.bisect_right(starts, s) - 1, len(legs) - 1)
+        a, b, length = legs[i]
+        f = (s - starts[i]) / length
+        position = tuple(pa + (pb - pa) * f for pa, pb in zip(a, b, strict=True))
+        velocity = tuple(self.speed * (pb - pa) / length for pa, pb in zip(a, b, strict=True))
+        return TargetState(t, position, velocity)  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class EvasiveTarget:
+    """Flees the nearest hunter at up to ``max_speed``, inside ``bounds``.
+
+    Each step: the direction away from the nearest hunter (horizontal only when ``planar``)
+    if that hunter is within ``alert_radius``, else hold still; components that would push
+    through a wall the target is at are dropped and the rest rescaled to ``max_speed`` (it
+    slides along walls; cornered, it stops); the velocity change is limited by ``max_accel``;
+    the position is clamped to the bounds. A hunter exactly on the target: flee towards the
+    arena's centre (or east when already there).
+    """
+
+    start_position: Vec3
+    max_speed: float
+    bounds: Bounds
+    alert_radius: float = math.inf
+    max_accel: float = math.inf
+    planar: bool = False
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start_position", _vec3(self.start_position, "target.start"))
+        _number(self.max_speed, "target.max_speed", minimum=0.0)
+        if not (isinstance(self.alert_radius, int | float) and self.alert_radius > 0):
+            raise WorldError(f"target.alert_radius: must be > 0, got {self.alert_radius!r}")
+        if not (isinstance(self.max_accel, int | float) and self.max_accel > 0):
+            raise WorldError(f"target.max_accel: must be > 0, got {self.max_accel!r}")
+        if not self.bounds.contains(self.start_position):
+            raise WorldError(f"target.start: {self.start_position} is outside the bounds")
+
+    def start(self) -> TargetState:
+        return TargetState(0.0, self.start_position)
+
+    def _flee_direction(self, p: np.ndarray, hunters: np.ndarray) -> np.ndarray:
+        if hunters.size == 0:
+            return np.zeros(3)
+        offsets = p - hunters
+        if self.planar:
+            offsets[:, 2] = 0.0
+        distances = np.linalg.norm(offsets, axis=1)
+        i = int(np.argmin(distances))
+        if distances[i] > self.alert_radius:
+            return np.zeros(3)
+        if distances[i] > _EPS:
+            return offsets[i] / distances[i]
+        towards = np.asarray(self.bounds.centre) - p
+        if self.planar:
+            towards[2] = 0.0
+        norm = float(np.linalg.norm(towards))
+        return towards / norm if norm > _EPS else np.array([1.0, 0.0, 0.0])
+
+    def advance(
+        self, state: TargetState, t: float, hunters: ArrayLike | None = None
+    ) -> TargetState:
+        dt = t - state.t
+        p = np.asarray(state.position, dtype=float)
+        if dt <= 0.0:
+            return replace(state, t=t)
+        h = np.zeros((0, 3)) if hunters is None else np.asarray(hunters, dtype=float).reshape(-1, 3)
+        h = h[np.all(np.isfinite(h), axis=1)]
+        direction = self._flee_direction(p, h)
+        lo, hi = np.asarray(self.bounds.lower), np.asarray(self.bounds.upper)
+        at_wall = 1e-6
+        blocked = ((p - lo <= at_wall) & (direction < 0.0)) | (
+            (hi - p <= at_wall) & (direction > 0.0)
+        )
+        direction = np.where(blocked, 0.0, direction)
+        norm = float(np.linalg.norm(direction))
+        desired = direction / norm * self.max_speed if norm > 1e-6 else np.zeros(3)
+        previous = np.asarray(state.velocity, dtype=float)
+        change = desired - previous
+        limit = self.max_accel * dt
+        change_norm = float(np.linalg.norm(change))
+        if change_norm > limit:
+            change *= limit / change_norm
+        velocity = previous + change
+        speed = float(np.linalg.norm(velocity))
+        if speed > self.max_speed:
+            velocity *= self.max_speed / speed
+        position = np.clip(p + velocity * dt, lo, hi)
+        velocity = (position - p) / dt
+        return TargetState(t, _tuple3(position), _tuple3(velocity))
+
+
+def _tuple3(a: np.ndarray) -> Vec3:
+    return (float(a[0]), float(a[1]), float(a[2]))
+
+
+# ---------------------------------------------------------------------------------------------
+# obstacles
+
+
+def _bounce(x0: float, v: float, lo: float, hi: float, t: float) -> tuple[float, float]:
+    """Position and velocity at time t of a point bouncing between lo and hi (triangle wave)."""
+    span = hi - lo
+    if v == 0.0 or span <= 0.0:
+        return x0, 0.0
+    u = math.fmod(x0 - lo + v * t, 2.0 * span)
+    if u < 0.0:
+        u += 2.0 * span
+    if u <= span:
+        return lo + u, v
+    return lo + 2.0 * span - u, -v
+
+
+def obstacle_at(obstacle: Obstacle, t: float, bounds: Bounds) -> Obstacle:
+    """A moving obstacle at simulation time ``t``: straight line from its state at ``obstacle.t``
+    at its velocity, bouncing off the bounds (its bounding box stays inside). Static ones
+    only get the new time. An axis on which it does not fit between the walls does not move."""
+    if not obstacle.is_moving:
+        return replace(obstacle, t=t)
+    centre = obstacle.aabb_centre
+    half = obstacle.aabb_half_size
+    new_centre = []
+    new_velocity = []
+    for i in range(3):
+        x, v = _bounce(
+            centre[i],
+            obstacle.velocity[i],
+            bounds.lower[i] + half[i],
+            bounds.upper[i] - half[i],
+            t - obstacle.t,
+        )
+        new_centre.append(x)
+        new_velocity.append(v)
+    if obstacle.kind == "cylinder":
+        new_centre[2] -= obstacle.height / 2.0
+    return replace(obstacle, centre=tuple(new_centre), velocity=tuple(new_velocity), t=t)
+
+
+# ---------------------------------------------------------------------------------------------
+# the world description
+
+
+_TARGET_KEYS = {
+    "static": {"id", "motion", "position"},
+    "circle": {"id", "motion", "centre", "radius", "speed", "phase", "direction"},
+    "waypoints": {"id", "motion", "waypoints", "speed"},
+    "evasive": {"id", "motion", "start", "max_speed", "alert_radius", "max_accel", "planar"},
+}
+_OBSTACLE_KEYS = {
+    "cylinder": {"id", "kind", "centre", "radius", "height", "velocity"},
+    "sphere": {"id", "kind", "centre", "radius", "velocity"},
+    "box": {"id", "kind", "centre", "half_extents", "velocity"},
+}
+
+
+def _mapping(value: Any, name: str) -> Mapping[str, Any]:
+    if not isinstance(value, Mapping):
+        raise WorldError(f"{name}: expected a table/object, got {type(value).__name__}")
+    return value
+
+
+def _no_unknown(d: Mapping[str, Any], allowed: set[str], name: str) -> None:
+    unknown = sorted(set(d) - allowed)
+    if unknown:
+        raise WorldError(f"{name}: unknown key(s) {', '.join(unknown)}")
+
+
+def _require(d: Mapping[str, Any], key: str, name: str) -> Any:
+    if key not in d:
+        raise WorldError(f"{name}.{key}: missing")
+    return d[key]
+
+
+def target_from_dict(d: Mapping[str, Any], bounds: Bounds) -> tuple[str, TargetMotion]:
+    """(target id, motion) from a target table; raises WorldError."""
+    d = _mapping(d, "target")
+    motion = d.get("motion", "static")
+    if motion not in _TARGET_KEYS:
+        raise WorldError(
+            f"target.motion: expected one of {', '.join(_TARGET_KEYS)}, got {motion!r}"
+        )
+    _no_unknown(d, _TARGET_KEYS[motion], "target")
+    target_id = d.get("id", "0")
+    if isinstance(target_id, int) and not isinstance(target_id, bool):
+        target_id = str(target_id)
+    if not isinstance(target_id, str) or not target_id or any(c in target_id for c in "/*$#?"):
+        raise WorldError(f"target.id: not a valid name: {target_id!r}")
+    if motion == "static":
+        return target_id, StaticTarget(_require(d, "position", "target"))
+    if motion == "circle":
+        direction = d.get("direction", 1)
+        return target_id, CircleTarget(
+            centre=_require(d, "centre", "target"),
+            radius=_number(_require(d, "radius", "target"), "target.radius"),
+            speed=_number(_require(d, "speed", "target"), "target.speed"),
+            phase=_number(d.get("phase", 0.0), "target.phase"),
+            direction=direction,
+        )
+    if motion == "waypoints":
+        points = _require(d, "waypoints", "target")
+        if not isinstance(points, Sequence) or isinstance(points, str):
+            raise WorldError("target.waypoints: expected a list of points")
+        return target_id, WaypointLoopTarget(
+            tuple(points), _number(_require(d, "speed", "target"), "target.speed")
+        )
+    planar = d.get("planar", False)
+    if not isinstance(planar, bool):
+        raise WorldError(f"target.planar: expected true or false, got {planar!r}")
+    optional = {}
+    for key in ("alert_radius", "max_accel"):
+        if d.get(key) is not None:
+            optional[key] = _number(d[key], f"target.{key}", minimum=0.0, strict=True)
+    return target_id, EvasiveTarget(
+        start_position=_require(d, "start", "target"),
+        max_speed=_number(_require(d, "max_speed", "target"), "target.max_speed"),
+        bounds=bounds,
+        planar=planar,
+        **optional,
+    )
+
+
+def obstacle_from_dict(d: Mapping[str, Any], name: str, bounds: Bounds) -> Obstacle:
+    """An Obstacle (t = 0) from an obstacle table; raises WorldError."""
+    d = _mapping(d, name)
+    kind = d.get("kind")
+    if kind not in _OBSTACLE_KEYS:
+        raise WorldError(f"{name}.kind: expected one of {', '.join(_OBSTACLE_KEYS)}, got {kind!r}")
+    _no_unknown(d, _OBSTACLE_KEYS[kind], name)
+    obstacle_id = _require(d, "id", name)
+    if isinstance(obstacle_id, int) and not isinstance(obstacle_id, bool):
+        obstacle_id = str(obstacle_id)
+    velocity = _vec3(d.get("velocity", (0.0, 0.0, 0.0)), f"{name}.velocity")
+    try:
+        if kind == "cylinder":
+            centre = _require(d, "centre", name)
+            if isinstance(centre, Sequence) and not isinstance(centre, str) and len(centre) == 2:
+                centre = (*centre, 0.0)  # base on the ground
+            obstacle = Obstacle(
+                obstacle_id,
+                "cylinder",
+                _vec3(centre, f"{name}.centre"),
+                radius=_require(d, "radius", name),
+                height=_require(d, "height", name),
+                velocity=velocity,
+            )
+        elif kind == "sphere":
+            obstacle = Obstacle(
+                obstacle_id,
+                "sphere",
+                _vec3(_require(d, "centre", name), f"{name}.centre"),
+                radius=_require(d, "radius", name),
+                velocity=velocity,
+            )
+        else:
+            obstacle = Obstacle(
+                obstacle_id,
+                "box",
+                _vec3(_require(d, "centre", name), f"{name}.centre"),
+                half_extents=_vec3(_require(d, "half_extents", name), f"{name}.half_extents"),
+                velocity=velocity,
+            )
+    except PayloadError as exc:
+        raise WorldError(f"{name}.{exc}") from None
+    if obstacle.is_moving:
+        lo = np.asarray(obstacle.aabb_centre) - np.asarray(obstacle.aabb_half_size)
+        hi = np.asarray(obstacle.aabb_centre) + np.asarray(obstacle.aabb_half_size)
+        if np.any(lo < np.asarray(bounds.lower) - _EPS) or np.any(
+            hi > np.asarray(bounds.upper) + _EPS
+        ):
+            raise WorldError(f"{name}: a moving obstacle must start inside the bounds")
+    return obstacle
+
+
+@dataclass(frozen=True)
+class WorldDescription:
+    """What a world process runs: the arena bounds, one target, the obstacles (at t = 0).
+
+    ``from_dict`` reads (JSON world files, TOML scenarios)::
+
+        {"bounds": {"lower": [-10, -10, 0], "upper": [10, 10, 12]},
+         "target": {"id": "0", "motion": "circle", "centre": [0, 0, 8], "radius": 4,
+                    "speed": 0.1, "phase": 0, "direction": 1},
+         "obstacles": [
+            {"id": "pillar", "kind": "cylinder", "centre": [2.5, 2.5, 0], "radius": 0.5,
+             "height": 10},
+            {"id": "ball", "kind": "sphere", "centre": [0, 5, 4], "radius": 1,
+             "velocity": [0.5, 0, 0]},
+            {"id": "crate", "kind": "box", "centre": [-3, 0, 1], "half_extents": [1, 1, 1]}]}
+
+    target motions: ``static`` (position), ``circle`` (centre, radius, speed, [phase],
+    [direction]), ``waypoints`` (waypoints, speed), ``evasive`` (start, max_speed,
+    [alert_radius], [max_accel], [planar]). A cylinder's centre is its base disc's centre;
+    two numbers put the base on the ground. Unknown keys are errors (typos).
+    """
+
+    target: TargetMotion
+    bounds: Bounds = Bounds()
+    target_id: str = "0"
+    obstacles: tuple[Obstacle, ...] = ()
+
+    def __post_init__(self) -> None:
+        ids = [o.id for o in self.obstacles]
+        duplicates = sorted({i for i in ids if ids.count(i) > 1})
+        if duplicates:
+            raise WorldError(f"obstacles: duplicate id(s) {', '.join(duplicates)}")
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> WorldDescription:
+        d = _mapping(d, "world")
+        _no_unknown(d, {"bounds", "target", "obstacles"}, "world")
+        if "bounds" in d:
+            b = _mapping(d["bounds"], "bounds")
+            _no_unknown(b, {"lower", "upper"}, "bounds")
+            bounds = Bounds(
+                _vec3(_require(b, "lower", "bounds"), "bounds.lower"),
+                _vec3(_require(b, "upper", "bounds"), "bounds.upper"),
+            )
+        else:
+            bounds = Bounds()
+        target_id, motion = target_from_dict(_require(d, "target", "world"), bounds)
+        raw = d.get("obstacles", [])
+        if not isinstance(raw, Sequence) or isinstance(raw, str):
+            raise WorldError("obstacles: expected a list")
+        obstacles = tuple(
+            obstacle_from_dict(o, f"obstacles[{i}]", bounds) for i, o in enumerate(raw)
+        )
+        return cls(target=motion, bounds=bounds, target_id=target_id, obstacles=obstacles)
+
+    def obstacles_at(self, t: float) -> tuple[Obstacle, ...]:
+        return tuple(obstacle_at(o, t, self.bounds) for o in self.obstacles)

@@ -1,0 +1,131 @@
+"""The zenoh key layout every process agrees on.
+
+::
+
+    hunt/<arena>/target/<id>              TargetSample (the perception picture)
+    hunt/<arena>/obstacles/<id>           Obstacle (the perception picture)
+    hunt/<arena>/truth/vehicle/<sysid>    VehicleTruth (simulation only; the GCS never reads it)
+    hunt/<arena>/alive/<role>/<id>        liveliness tokens (role: world, vehicle, gcs, ...)
+
+``<arena>`` separates simultaneous runs on one zenoh network. Every variable part is one key
+chunk: non-empty, and free of ``/`` and of the characters zenoh reserves for globs and
+selectors (``*``, ``$``, ``#``, ``?``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+ROOT = "hunt"
+_FORBIDDEN = frozenset("/*$#?")
+
+ROLE_WORLD = "world"
+ROLE_VEHICLE = "vehicle"
+ROLE_GCS = "gcs"
+
+
+class InvalidName(ValueError):
+    """A name that cannot be a chunk of our key layout."""
+
+
+def validate_chunk(value: str, what: str = "name") -> str:
+    """Return ``value`` if it is usable as a single key chunk, else raise InvalidName."""
+    if not isinstance(value, str):
+        raise InvalidName(f"{what} must be a string, got {type(value).__name__}")
+    if not value:
+        raise InvalidName(f"{what} must not be empty")
+    bad = sorted(set(value) & _FORBIDDEN)
+    if bad:
+        raise InvalidName(f"{what} {value!r} must not contain {' '.join(bad)}")
+    if value != value.strip() or any(ord(c) < 0x20 for c in value):
+        raise InvalidName(f"{what} {value!r} must not contain whitespace at its ends or controls")
+    return value
+
+
+def validate_arena(arena: str) -> str:
+    """Return ``arena`` if it is a valid arena name, else raise InvalidName."""
+    return validate_chunk(arena, "arena")
+
+
+def _id(value: str | int, what: str) -> str:
+    if isinstance(value, bool):
+        raise InvalidName(f"{what} must be a string or int, got bool")
+    if isinstance(value, int):
+        if value < 0:
+            raise InvalidName(f"{what} must not be negative, got {value}")
+        return str(value)
+    return validate_chunk(value, what)
+
+
+def arena_prefix(arena: str) -> str:
+    return f"{ROOT}/{validate_arena(arena)}"
+
+
+def target_key(arena: str, target_id: str | int) -> str:
+    return f"{arena_prefix(arena)}/target/{_id(target_id, 'target id')}"
+
+
+def obstacle_key(arena: str, obstacle_id: str | int) -> str:
+    return f"{arena_prefix(arena)}/obstacles/{_id(obstacle_id, 'obstacle id')}"
+
+
+def truth_key(arena: str, sysid: int) -> str:
+    if isinstance(sysid, bool) or not isinstance(sysid, int) or not 1 <= sysid <= 255:
+        raise InvalidName(f"sysid must be an int in 1..255, got {sysid!r}")
+    return f"{arena_prefix(arena)}/truth/vehicle/{sysid}"
+
+
+def alive_key(arena: str, role: str, ident: str | int) -> str:
+    return f"{arena_prefix(arena)}/alive/{validate_chunk(role, 'role')}/{_id(ident, 'id')}"
+
+
+def target_selector(arena: str) -> str:
+    """All targets of an arena."""
+    return f"{arena_prefix(arena)}/target/*"
+
+
+def obstacles_selector(arena: str) -> str:
+    """All obstacles of an arena (also the world's queryable)."""
+    return f"{arena_prefix(arena)}/obstacles/*"
+
+
+def truth_selector(arena: str) -> str:
+    """All vehicles' simulation truth of an arena."""
+    return f"{arena_prefix(arena)}/truth/vehicle/*"
+
+
+def alive_selector(arena: str, role: str | None = None) -> str:
+    """Liveliness tokens of one role, or of every role when ``role`` is None."""
+    if role is None:
+        return f"{arena_prefix(arena)}/alive/*/*"
+    return f"{arena_prefix(arena)}/alive/{validate_chunk(role, 'role')}/*"
+
+
+@dataclass(frozen=True)
+class ParsedKey:
+    """A concrete key of our layout, split into its parts."""
+
+    arena: str
+    kind: str  # "target", "obstacles", "truth/vehicle" or "alive"
+    ident: str
+    role: str | None = None  # only for "alive"
+
+
+def parse_key(key: str) -> ParsedKey | None:
+    """Split a concrete key of our layout; None for anything else (foreign or malformed)."""
+    parts = str(key).split("/")
+    if len(parts) < 4 or parts[0] != ROOT:
+        return None
+    try:
+        for chunk in parts[1:]:
+            validate_chunk(chunk)
+    except InvalidName:
+        return None
+    arena, rest = parts[1], parts[2:]
+    if len(rest) == 2 and rest[0] in ("target", "obstacles"):
+        return ParsedKey(arena, rest[0], rest[1])
+    if len(rest) == 3 and rest[0] == "truth" and rest[1] == "vehicle":
+        return ParsedKey(arena, "truth/vehicle", rest[2])
+    if len(rest) == 3 and rest[0] == "alive":
+        return ParsedKey(arena, "alive", rest[2], role=rest[1])
+    return None
