@@ -1,0 +1,19 @@
+"""Hunting algorithms of the ground station, as pure functions.
+
+Arrays in, arrays out: no I/O, no clocks, randomness only from a passed
+``numpy.random.Generator``. World frame ENU (x east, y north, z up), SI units,
+radians. Frame conversion to NED happens only in
+:func:`gcs.hunt.cascade_pi.enu_accel_to_attitude_ned`, the MAVLink boundary.
+
+Modules (one job each):
+
+- :mod:`formation`: vertices of the encircling formation around a target.
+- :mod:`allocation`: Hungarian vertex assignment, online re-assignment with hysteresis.
+- :mod:`obstacles`: obstacle values (cylinder, sphere, box), inflation, penetration.
+- :mod:`pso`: PSO path planner (spline through waypoints, batched over hunters).
+- :mod:`trajectory`: time parameterisation under v_max / a_max.
+- :mod:`avoidance`: Olfati-Saber style inter-agent repulsion (xy / z / downwash).
+- :mod:`cascade_pi`: the paper's cascade PI position controller and attitude mapping.
+- :mod:`strategy`: value types and the ``Strategy`` protocol.
+- :mod:`pso_strategy`: the paper's method as a ``Strategy``.
+"""

@@ -1,0 +1,310 @@
+"""PSO path planner (paper section 2.2, Algorithm 1, eq. 3-6), batched over hunters.
+
+Decision variables per hunter: ``n`` intermediate 3-D waypoints. The path is
+the not-a-knot cubic spline through start, waypoints and goal at parameters
+``linspace(0, 1, n + 2)``, sampled at ``M`` points. The spline is linear in
+its knots, so ``samples = B @ knots`` with a fixed ``M x (n + 2)`` basis ``B``
+(:func:`spline_basis`, cached). The swarms of all hunters are evaluated with a
+single matrix product per iteration; internally the particles are laid out
+as ``(n, 3, hunters, particles)`` so that product is one GEMM and the cost
+terms run on contiguous per-coordinate slabs.
+
+Cost: ``L * (1 + beta * violation)`` (the classic MATLAB form), not the
+paper's additive ``L + beta * violation``. Reason: ``violation`` is a *mean*
+over samples, so ``L * violation ~ integral of penetration ds`` (samples are
+roughly evenly spaced in arc length): the multiplicative form penalises how
+many metres of path lie how deep inside an obstacle, independently of the
+total path length, whereas the additive form dilutes the same intrusion on a
+long path. ``violation`` (eq. 6) is the sum over obstacles of the mean over
+samples of ``max(1 - d/r, 0)`` on obstacles inflated by the vehicle radius
+plus a margin (defaults 0.25 m + 0.1 m), see :mod:`gcs.hunt.obstacles`.
+
+Update: Clerc's constriction (w = 0.7298, c1 = c2 = 1.49618), velocity clamp
+at a fraction of the search box per axis, positions clipped to the search
+box (start/goal bounding box plus a margin, intersected with the arena) with
+the velocity component zeroed at a wall. One particle per hunter is seeded
+with the straight line. Early stop once every hunter's best is feasible and
+has improved by less than ``tol`` for ``patience`` iterations.
+
+Exact shortcut: when a hunter's straight line is feasible it is the global
+optimum of this cost (``L >= |goal - start|`` and ``violation >= 0``), so that
+hunter is not optimised at all (``skip_feasible_straight``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from gcs.hunt.obstacles import (
+    DEFAULT_MARGIN,
+    DEFAULT_VEHICLE_RADIUS,
+    Obstacle,
+    inflate_all,
+    penetration,
+)
+
+
+@lru_cache(maxsize=32)
+def _basis(n_waypoints: int, n_samples: int) -> np.ndarray:
+    knots = np.linspace(0.0, 1.0, n_waypoints + 2)
+    s = np.linspace(0.0, 1.0, n_samples)
+    basis = CubicSpline(knots, np.eye(n_waypoints + 2), axis=0, bc_type="not-a-knot")(s)
+    basis.setflags(write=False)
+    return basis
+
+
+def spline_basis(n_waypoints: int, n_samples: int = 100) -> np.ndarray:
+    """Basis (n_samples, n_waypoints + 2): ``samples = basis @ knots`` (read-only, cached).
+
+    Knots are start, the waypoints and goal at ``linspace(0, 1, n + 2)``;
+    columns are the not-a-knot cubic spline of each unit knot vector.
+    """
+    if n_waypoints < 1 or n_samples < 2:
+        raise ValueError(f"need n_waypoints >= 1 and n_samples >= 2, got "
+                         f"{n_waypoints} and {n_samples}")
+    return _basis(int(n_waypoints), int(n_samples))
+
+
+@dataclass(frozen=True)
+class PSOParams:
+    """PSO settings. Defaults meet the accuracy tests and run in a few ms for 4 hunters."""
+
+    n_waypoints: int = 3
+    n_samples: int = 100
+    n_particles: int = 30
+    max_iter: int = 120
+    w: float = 0.7298  # Clerc's constriction factor as inertia
+    c1: float = 1.49618
+    c2: float = 1.49618
+    beta: float = 100.0  # penalty weight in L * (1 + beta * violation)
+    vel_frac: float = 0.2  # velocity clamp, fraction of the search box per axis
+    bound_margin: float = 2.0  # m, search box = start/goal bounding box + this
+    init_spread: float = 0.2  # initial waypoint spread, fraction of |goal - start|
+    min_init_spread: float = 0.5  # m, floor of that spread
+    tol: float = 1e-3  # m, improvement below this counts as stalled
+    patience: int = 10  # stalled iterations (with a feasible best) before stopping
+    vehicle_radius: float = DEFAULT_VEHICLE_RADIUS  # m, obstacle inflation
+    safety_margin: float = DEFAULT_MARGIN  # m, extra obstacle inflation
+    seed_straight: bool = True
+    skip_feasible_straight: bool = True
+
+    def __post_init__(self) -> None:
+        if self.n_particles < 2 or self.max_iter < 0 or self.patience < 1:
+            raise ValueError("need n_particles >= 2, max_iter >= 0 and patience >= 1")
+        if self.vehicle_radius < 0.0 or self.safety_margin < 0.0:
+            raise ValueError("vehicle_radius and safety_margin must be non-negative")
+
+
+DEFAULT_PSO = PSOParams()
+
+
+@dataclass(frozen=True, eq=False)
+class PlannedPath:
+    """One hunter's plan: samples (M, 3), waypoints (n, 3), polyline length, violation."""
+
+    points: np.ndarray
+    waypoints: np.ndarray
+    length: float
+    violation: float
+
+    @property
+    def feasible(self) -> bool:
+        return self.violation == 0.0
+
+
+@dataclass(frozen=True, eq=False)
+class PlanResult:
+    """Paths of all hunters (in input order) and the PSO iterations run."""
+
+    paths: tuple[PlannedPath, ...]
+    iterations: int
+
+    @property
+    def total_length(self) -> float:
+        return float(sum(p.length for p in self.paths))
+
+
+def _evaluate(
+    x: np.ndarray,
+    inner: np.ndarray,
+    fixed: np.ndarray,
+    obstacles: Sequence[Obstacle],
+    beta: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Cost, length, violation (H, P) for particles x (n, 3, H, P)."""
+    n = x.shape[0]
+    m = inner.shape[0]
+    pts = (inner @ x.reshape(n, -1)).reshape((m, *x.shape[1:]))
+    pts += fixed
+    d = pts[1:] - pts[:-1]
+    d *= d
+    seg = d[:, 0] + d[:, 1] + d[:, 2]
+    np.sqrt(seg, out=seg)
+    length = seg.sum(axis=0)
+    viol = np.zeros_like(length)
+    if obstacles:
+        pts_last = np.moveaxis(pts, 1, -1)  # (M, H, P, 3) view
+        for obstacle in obstacles:
+            viol += penetration(obstacle, pts_last).mean(axis=0)
+    return length * (1.0 + beta * viol), length, viol
+
+
+def _sample(basis: np.ndarray, start: np.ndarray, wps: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    return basis @ np.vstack([start[None], wps, goal[None]])
+
+
+def _path_value(basis: np.ndarray, start: np.ndarray, wps: np.ndarray, goal: np.ndarray,
+                obstacles: Sequence[Obstacle]) -> PlannedPath:
+    pts = _sample(basis, start, wps, goal)
+    length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+    viol = float(sum(penetration(o, pts).mean() for o in obstacles))
+    pts.setflags(write=False)
+    wps = wps.copy()
+    wps.setflags(write=False)
+    return PlannedPath(points=pts, waypoints=wps, length=length, violation=viol)
+
+
+def plan_paths(
+    starts: np.ndarray,
+    goals: np.ndarray,
+    obstacles: Sequence[Obstacle],
+    rng: np.random.Generator,
+    params: PSOParams = DEFAULT_PSO,
+    arena: tuple[np.ndarray, np.ndarray] | None = None,
+) -> PlanResult:
+    """Plan a path for every hunter from ``starts`` (H, 3) to ``goals`` (H, 3).
+
+    ``obstacles`` are the real (uninflated) obstacles; they are inflated here
+    by ``params.vehicle_radius + params.safety_margin``. ``arena`` optionally
+    bounds the search box as ``(lower (3,), upper (3,))``. Randomness comes
+    only from ``rng``.
+    """
+    starts = np.asarray(starts, dtype=float).reshape(-1, 3)
+    goals = np.asarray(goals, dtype=float).reshape(-1, 3)
+    if starts.shape != goals.shape:
+        raise ValueError(f"starts {starts.shape} and goals {goals.shape} differ")
+    n_h = starts.shape[0]
+    n_w = params.n_waypoints
+    basis = spline_basis(n_w, params.n_samples)
+    obs = inflate_all(obstacles, params.vehicle_radius, params.safety_margin)
+
+    frac = np.linspace(0.0, 1.0, n_w + 2)[1:-1]
+    straight = starts[:, None, :] + frac[None, :, None] * (goals - starts)[:, None, :]  # (H,n,3)
+
+    if params.skip_feasible_straight:
+        straight_paths = [_path_value(basis, starts[h], straight[h], goals[h], obs)
+                          for h in range(n_h)]
+        active = np.array([not sp.feasible for sp in straight_paths], dtype=bool)
+    else:
+        straight_paths = [None] * n_h
+        active = np.ones(n_h, dtype=bool)
+    idx = np.flatnonzero(active)
+    iterations = 0
+    best_wps: dict[int, np.ndarray] = {}
+    if idx.size:
+        best_wps, iterations = _optimise(
+            starts[idx], goals[idx], straight[idx], basis, obs, rng, params, arena
+        )
+        best_wps = {int(h): best_wps[k] for k, h in enumerate(idx)}
+    paths = []
+    for h in range(n_h):
+        if h in best_wps:
+            paths.append(_path_value(basis, starts[h], best_wps[h], goals[h], obs))
+        else:
+            paths.append(straight_paths[h])
+    return PlanResult(paths=tuple(paths), iterations=iterations)
+
+
+def _optimise(
+    starts: np.ndarray,
+    goals: np.ndarray,
+    straight: np.ndarray,
+    basis: np.ndarray,
+    obs: Sequence[Obstacle],
+    rng: np.random.Generator,
+    params: PSOParams,
+    arena: tuple[np.ndarray, np.ndarray] | None,
+) -> tuple[np.ndarray, int]:
+    """Run the batched swarm; returns best waypoints (H, n, 3) and the iterations."""
+    n_h = starts.shape[0]
+    n_w, p = params.n_waypoints, params.n_particles
+    inner = np.ascontiguousarray(basis[:, 1:-1])
+    # fixed part of every path: B[:, 0] start + B[:, -1] goal, shape (M, 3, H, 1)
+    fixed = (basis[:, 0, None, None] * starts.T[None] + basis[:, -1, None, None] * goals.T[None])
+    fixed = fixed[..., None]
+
+    lo = np.minimum(starts, goals) - params.bound_margin  # (H, 3)
+    hi = np.maximum(starts, goals) + params.bound_margin
+    if arena is not None:
+        a_lo, a_hi = (np.asarray(a, dtype=float).reshape(3) for a in arena)
+        lo = np.clip(lo, a_lo, a_hi)
+        hi = np.clip(hi, a_lo, a_hi)
+    lo_b = lo.T[None, :, :, None]  # (1, 3, H, 1)
+    hi_b = hi.T[None, :, :, None]
+    v_max = params.vel_frac * (hi_b - lo_b)
+
+    dist = np.linalg.norm(goals - starts, axis=1)
+    spread = np.maximum(params.init_spread * dist, params.min_init_spread)  # (H,)
+    centre = np.transpose(straight, (1, 2, 0))[..., None]  # (n, 3, H, 1)
+    x = centre + rng.standard_normal((n_w, 3, n_h, p)) * spread[None, None, :, None]
+    if params.seed_straight:
+        x[..., 0] = centre[..., 0]
+    np.clip(x, lo_b, hi_b, out=x)
+    v = np.zeros_like(x)
+
+    cost, _, viol = _evaluate(x, inner, fixed, obs, params.beta)
+    pbest, pbest_cost, pbest_viol = x.copy(), cost.copy(), viol.copy()
+    g = np.argmin(pbest_cost, axis=1)  # (H,)
+    hr = np.arange(n_h)
+    gbest_cost, gbest_viol = pbest_cost[hr, g], pbest_viol[hr, g]
+    gbest = pbest[:, :, hr, g]  # (n, 3, H)
+    stall = np.zeros(n_h, dtype=int)
+
+    iterations = 0
+    for _ in range(params.max_iter):
+        iterations += 1
+        r1 = rng.random(x.shape)
+        r2 = rng.random(x.shape)
+        v *= params.w
+        v += params.c1 * r1 * (pbest - x)
+        v += params.c2 * r2 * (gbest[..., None] - x)
+        np.clip(v, -v_max, v_max, out=v)
+        x += v
+        wall = (x < lo_b) | (x > hi_b)
+        np.clip(x, lo_b, hi_b, out=x)
+        v[wall] = 0.0
+
+        cost, _, viol = _evaluate(x, inner, fixed, obs, params.beta)
+        better = cost < pbest_cost
+        pbest_cost = np.where(better, cost, pbest_cost)
+        pbest_viol = np.where(better, viol, pbest_viol)
+        pbest = np.where(better[None, None], x, pbest)
+
+        g = np.argmin(pbest_cost, axis=1)
+        new_cost = pbest_cost[hr, g]
+        improved = gbest_cost - new_cost > params.tol
+        stall = np.where(improved, 0, stall + 1)
+        gbest_cost, gbest_viol = new_cost, pbest_viol[hr, g]
+        gbest = pbest[:, :, hr, g]
+        if np.all((gbest_viol == 0.0) & (stall >= params.patience)):
+            break
+    return np.transpose(gbest, (2, 0, 1)).copy(), iterations
+
+
+def plan_path(
+    start: np.ndarray,
+    goal: np.ndarray,
+    obstacles: Sequence[Obstacle],
+    rng: np.random.Generator,
+    params: PSOParams = DEFAULT_PSO,
+    arena: tuple[np.ndarray, np.ndarray] | None = None,
+) -> PlannedPath:
+    """Single-hunter convenience wrapper around :func:`plan_paths`."""
+    result = plan_paths(np.asarray(start)[None], np.asarray(goal)[None], obstacles, rng,
+                        params, arena)
+    return result.paths[0]

@@ -1,0 +1,211 @@
+"""Time parameterisation of a sampled path under speed and acceleration limits.
+
+The geometric path is the (natural) cubic spline ``p(s)`` through the samples,
+parameterised by cumulative chord length ``s`` (close to arc length for a
+finely sampled smooth path). The speed profile ``v(s)`` is the classic
+forward/backward pass on the samples:
+
+- speed limit ``v <= v_max`` and curvature limit ``v**2 * kappa <= lateral_frac * a_max``;
+- tangential acceleration limited by the friction circle,
+  ``|s''| <= sqrt(a_max**2 - (kappa v**2)**2)``, so the total acceleration
+  ``|p'' v**2 + p' s''|`` stays within ``a_max`` (kappa taken as the largest
+  curvature around the segment);
+- rest at the end; at the start ``v_start`` (the current speed along the path,
+  default 0), lowered if the path is too short to stop.
+
+Between samples the tangential acceleration is constant, so ``v**2`` is
+linear in ``s`` and a straight path gets the exact trapezoidal / triangular
+profile: 4.36 m at a_max 5 m/s^2 takes ``2 sqrt(d / a) = 1.87 s``.
+Before ``t = 0`` the trajectory is at the start (with ``v_start``), after the
+end it holds the end point at rest.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import solve_banded
+
+_MIN_STEP = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class PathCurve:
+    """Natural cubic spline ``p(s)`` (3-D) through knots ``x`` (K,), coefficients (K-1, 4, 3).
+
+    On ``[x_k, x_k+1]``: ``p = c0 + c1 u + c2 u^2 + c3 u^3`` with ``u = s - x_k``.
+    (A small own implementation: constructing scipy's CubicSpline costs ~0.4 ms,
+    the largest part of a replan.)
+    """
+
+    x: np.ndarray
+    coeffs: np.ndarray = field(repr=False)
+
+    @staticmethod
+    def fit(x: np.ndarray, y: np.ndarray) -> PathCurve:
+        """Interpolate ``y`` (K, 3) at strictly increasing ``x`` (K,), K >= 2."""
+        h = np.diff(x)
+        slope = np.diff(y, axis=0) / h[:, None]
+        m = np.zeros_like(y)  # second derivatives; natural ends: 0
+        if x.size > 2:
+            ab = np.zeros((3, x.size - 2))
+            ab[0, 1:] = h[1:-1]
+            ab[1] = 2.0 * (h[:-1] + h[1:])
+            ab[2, :-1] = h[1:-1]
+            m[1:-1] = solve_banded((1, 1), ab, 6.0 * np.diff(slope, axis=0))
+        c = np.empty((h.size, 4, y.shape[1]))
+        c[:, 0] = y[:-1]
+        c[:, 1] = slope - h[:, None] * (2.0 * m[:-1] + m[1:]) / 6.0
+        c[:, 2] = 0.5 * m[:-1]
+        c[:, 3] = (m[1:] - m[:-1]) / (6.0 * h[:, None])
+        return PathCurve(x=x, coeffs=c)
+
+    def __call__(self, s: np.ndarray | float, nu: int = 0) -> np.ndarray:
+        """Value (nu = 0) or derivative nu (1, 2) at ``s``: (..., 3)."""
+        s = np.asarray(s, dtype=float)
+        k = np.clip(np.searchsorted(self.x, s, side="right") - 1, 0, self.x.size - 2)
+        u = (s - self.x[k])[..., None]
+        c = self.coeffs[k]
+        if nu == 0:
+            return c[..., 0, :] + u * (c[..., 1, :] + u * (c[..., 2, :] + u * c[..., 3, :]))
+        if nu == 1:
+            return c[..., 1, :] + u * (2.0 * c[..., 2, :] + 3.0 * u * c[..., 3, :])
+        if nu == 2:
+            return 2.0 * c[..., 2, :] + 6.0 * u * c[..., 3, :]
+        raise ValueError(f"derivative order must be 0, 1 or 2, got {nu}")
+
+
+@dataclass(frozen=True)
+class TrajectoryLimits:
+    """Limits (paper: v_max 5 m/s, a_max 5 m/s^2); lateral_frac of a_max may be centripetal."""
+
+    v_max: float = 5.0
+    a_max: float = 5.0
+    lateral_frac: float = 0.8
+
+    def __post_init__(self) -> None:
+        if not (self.v_max > 0.0 and self.a_max > 0.0 and 0.0 < self.lateral_frac < 1.0):
+            raise ValueError("need v_max > 0, a_max > 0 and 0 < lateral_frac < 1")
+
+
+DEFAULT_TRAJECTORY_LIMITS = TrajectoryLimits()
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """A time-parameterised path; sample it with :meth:`sample`."""
+
+    times: np.ndarray  # (K,) time at each knot, times[0] = 0
+    arc: np.ndarray  # (K,) path parameter (chord length) at each knot
+    speed: np.ndarray  # (K,) speed along the path at each knot
+    tangential: np.ndarray  # (K-1,) constant tangential acceleration per segment
+    curve: PathCurve | None  # p(s); None for a stationary trajectory
+    start: np.ndarray  # (3,)
+    end: np.ndarray  # (3,)
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1])
+
+    @property
+    def length(self) -> float:
+        return float(self.arc[-1])
+
+    def sample(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, velocity, acceleration at time(s) ``t`` (scalar -> (3,), (T,) -> (T, 3))."""
+        t_arr = np.asarray(t, dtype=float)
+        scalar = t_arr.ndim == 0
+        t_arr = np.atleast_1d(t_arr)
+        if self.curve is None:
+            pos = np.broadcast_to(self.start, (t_arr.size, 3)).copy()
+            zero = np.zeros((t_arr.size, 3))
+            out = (pos, zero, zero.copy())
+        else:
+            tc = np.clip(t_arr, 0.0, self.duration)
+            k = np.clip(np.searchsorted(self.times, tc, side="right") - 1, 0, self.times.size - 2)
+            tau = tc - self.times[k]
+            a = self.tangential[k]
+            v = self.speed[k] + a * tau
+            s = np.clip(self.arc[k] + self.speed[k] * tau + 0.5 * a * tau * tau, 0.0, self.length)
+            ended = t_arr >= self.duration
+            v = np.where(ended, 0.0, v)
+            a = np.where(ended | (t_arr < 0.0), 0.0, a)
+            d1 = self.curve(s, 1)
+            d2 = self.curve(s, 2)
+            pos = self.curve(s)
+            vel = d1 * v[:, None]
+            acc = d2 * (v * v)[:, None] + d1 * a[:, None]
+            pos[ended] = self.end
+            out = (pos, vel, acc)
+        if scalar:
+            return out[0][0], out[1][0], out[2][0]
+        return out
+
+
+def _stationary(point: np.ndarray) -> Trajectory:
+    z = np.zeros(1)
+    return Trajectory(times=z, arc=z, speed=z, tangential=np.zeros(0), curve=None,
+                      start=point.copy(), end=point.copy())
+
+
+def time_parameterise(
+    points: np.ndarray,
+    limits: TrajectoryLimits = DEFAULT_TRAJECTORY_LIMITS,
+    v_start: float = 0.0,
+    n_knots: int = 101,
+) -> Trajectory:
+    """Time-parameterise a sampled path ``points`` (M, 3), ending at rest.
+
+    The speed profile is computed on ``max(n_knots, M)`` knots evenly spaced
+    along the path. ``v_start`` (m/s) is the initial speed along the path.
+    """
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    if pts.shape[0] == 0:
+        raise ValueError("cannot time-parameterise an empty path")
+    step = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    keep = np.concatenate([[True], step > _MIN_STEP])
+    pts = pts[keep]
+    if pts.shape[0] < 2:
+        return _stationary(pts[0])
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    curve = PathCurve.fit(arc, pts)
+    # the speed profile lives on knots evenly spaced along the path
+    arc = np.linspace(0.0, arc[-1], max(n_knots, pts.shape[0]))
+    d1 = curve(arc, 1)
+    d2 = curve(arc, 2)
+    n1 = np.linalg.norm(d1, axis=1)
+    kappa = np.linalg.norm(np.cross(d1, d2), axis=1) / np.maximum(n1, 1e-12) ** 3
+    # largest curvature around each knot (its two neighbours included)
+    kappa_node = kappa.copy()
+    kappa_node[1:] = np.maximum(kappa_node[1:], kappa[:-1])
+    kappa_node[:-1] = np.maximum(kappa_node[:-1], kappa[1:])
+    kappa_seg = np.minimum(kappa_node[1:], kappa_node[:-1])
+    a_max, v_max = limits.a_max, limits.v_max
+    lat = limits.lateral_frac * a_max
+    v2_lim = np.minimum(v_max * v_max, lat / np.maximum(kappa_node, 1e-12))
+    ds = np.diff(arc)
+
+    # forward / backward passes on plain floats (K ~ 100: faster than numpy here)
+    v2l, ksg, dsl = v2_lim.tolist(), kappa_seg.tolist(), ds.tolist()
+    a2 = a_max * a_max
+    k_n = len(v2l)
+    v2 = [0.0] * k_n
+    v2[0] = min(max(v_start, 0.0) ** 2, v2l[0])
+    for k in range(1, k_n):
+        hi = max(min(v2l[k], v2[k - 1] + 2.0 * a_max * dsl[k - 1]), v2[k - 1])
+        a_t = math.sqrt(max(a2 - (ksg[k - 1] * hi) ** 2, 0.0))
+        v2[k] = min(v2l[k], v2[k - 1] + 2.0 * a_t * dsl[k - 1])
+    v2[-1] = 0.0
+    for k in range(k_n - 2, -1, -1):
+        hi = max(v2[k + 1], min(v2[k], v2[k + 1] + 2.0 * a_max * dsl[k]))
+        a_t = math.sqrt(max(a2 - (ksg[k] * hi) ** 2, 0.0))
+        v2[k] = min(v2[k], v2[k + 1] + 2.0 * a_t * dsl[k])
+    v2 = np.array(v2)
+    speed = np.sqrt(v2)
+    tangential = (v2[1:] - v2[:-1]) / (2.0 * ds)
+    dt = 2.0 * ds / np.maximum(speed[1:] + speed[:-1], 1e-12)
+    times = np.concatenate([[0.0], np.cumsum(dt)])
+    return Trajectory(times=times, arc=arc, speed=speed, tangential=tangential, curve=curve,
+                      start=curve(0.0), end=pts[-1].copy())

@@ -1,0 +1,139 @@
+"""The paper's method as a Strategy, flown by a perfect-tracking point mass."""
+
+import numpy as np
+import pytest
+
+from gcs.hunt.avoidance import avoidance_accel
+from gcs.hunt.formation import Formation, formation_offsets
+from gcs.hunt.obstacles import Cylinder
+from gcs.hunt.pso_strategy import PSOStrategy, PSOStrategyConfig
+from gcs.hunt.strategy import HunterState, Setpoint, Strategy, TargetState
+
+FIG5_STARTS = np.array([(4, 4, 5), (4, -4, 3), (-4, 4, 3), (-4, -4, 4)], dtype=float)
+FIG6_CYL = Cylinder(center=(2.5, 2.5), radius=0.5, base=0.0, height=10.0)
+OFFSETS = formation_offsets("tetrahedron", 4)
+DT = 0.05
+
+
+def _static(_t):
+    return TargetState(np.array([0.0, 0.0, 8.0]))
+
+
+def _circle(t):  # Fig. 7: centre (0, 0, 8), radius 4 m, 0.1 m/s
+    w = 0.1 / 4.0
+    return TargetState(np.array([4 * np.cos(w * t), 4 * np.sin(w * t), 8.0]),
+                       np.array([-0.1 * np.sin(w * t), 0.1 * np.cos(w * t), 0.0]))
+
+
+def _fly(strategy, target_at, obstacles, seconds):
+    """Perfect tracking: each hunter is where its set-point says, at its velocity."""
+    pos, vel = FIG5_STARTS.copy(), np.zeros((4, 3))
+    history = [pos.copy()]
+    for k in range(round(seconds / DT) + 1):
+        t = k * DT
+        hunters = [HunterState(i + 1, pos[i], vel[i]) for i in range(4)]
+        sps = strategy.step(t, hunters, target_at(t), obstacles)
+        assert [sp.sysid for sp in sps] == [1, 2, 3, 4]
+        pos = np.array([sp.position for sp in sps])
+        vel = np.array([sp.velocity for sp in sps])
+        history.append(pos.copy())
+    return np.array(history), target_at(round(seconds / DT) * DT)
+
+
+def test_is_a_strategy():
+    assert isinstance(PSOStrategy(), Strategy)
+
+
+def test_fig5_hunters_reach_their_vertices():
+    strategy = PSOStrategy(seed=3)
+    hist, target = _fly(strategy, _static, [], 6.0)
+    np.testing.assert_array_equal(strategy.plan.assignment, [0, 1, 2, 3])
+    err = np.linalg.norm(hist[-1] - (target.position + OFFSETS), axis=1)
+    assert err.max() < 0.3
+    lengths = np.linalg.norm(np.diff(hist, axis=0), axis=2).sum(axis=0)
+    assert lengths.sum() <= 1.01 * 24.05  # straight lines, no detours
+    # the set-points respect the 5 m/s limit (finite differences of positions)
+    assert (np.linalg.norm(np.diff(hist, axis=0), axis=2) / DT).max() <= 5.0 * 1.01
+
+
+def test_fig6_hunters_go_around_the_cylinder():
+    strategy = PSOStrategy(seed=5)
+    hist, target = _fly(strategy, _static, [FIG6_CYL], 6.0)
+    radial = np.hypot(hist[..., 0] - 2.5, hist[..., 1] - 2.5)
+    assert radial.min() >= 0.5 + 0.25
+    err = np.linalg.norm(hist[-1] - (target.position + OFFSETS), axis=1)
+    assert err.max() < 0.3
+    lengths = np.linalg.norm(np.diff(hist, axis=0), axis=2).sum()
+    assert lengths <= 1.05 * 24.14
+
+
+def test_fig7_moving_target_is_encircled_without_assignment_flips():
+    strategy = PSOStrategy(seed=1)
+    assignments = []
+    pos, vel = FIG5_STARTS.copy(), np.zeros((4, 3))
+    for k in range(round(40.0 / DT) + 1):
+        t = k * DT
+        hunters = [HunterState(i + 1, pos[i], vel[i]) for i in range(4)]
+        sps = strategy.step(t, hunters, _circle(t), [])
+        pos = np.array([sp.position for sp in sps])
+        vel = np.array([sp.velocity for sp in sps])
+        assignments.append(tuple(strategy.plan.assignment))
+    target = _circle(40.0)
+    err = np.linalg.norm(pos - (target.position + OFFSETS[list(assignments[-1])]), axis=1)
+    assert err.max() < 0.3
+    assert len(set(assignments)) == 1  # hysteresis + capture lock: no switching
+    np.testing.assert_allclose(vel, np.tile(target.velocity, (4, 1)), atol=1e-12)
+    assert strategy.replans >= 8  # periodic replanning happened (every 5 s)
+
+
+def test_reset_reproduces_the_same_setpoints():
+    strategy = PSOStrategy(seed=11)
+    first, _ = _fly(strategy, _static, [FIG6_CYL], 2.0)
+    strategy.reset()
+    second, _ = _fly(strategy, _static, [FIG6_CYL], 2.0)
+    np.testing.assert_array_equal(first, second)
+
+
+def test_replans_on_obstacle_change_and_target_jump():
+    cfg = PSOStrategyConfig(replan_period=None)
+    strategy = PSOStrategy(cfg, seed=0)
+    hunters = [HunterState(i + 1, FIG5_STARTS[i]) for i in range(4)]
+    target = _static(0.0)
+    strategy.step(0.0, hunters, target, [])
+    strategy.step(0.1, hunters, target, [])
+    assert strategy.replans == 1
+    strategy.step(0.2, hunters, target, [FIG6_CYL])
+    assert strategy.replans == 2
+    strategy.step(0.3, hunters, TargetState(np.array([0.0, 0.4, 8.0])), [FIG6_CYL])
+    assert strategy.replans == 2  # below replan_distance
+    strategy.step(0.4, hunters, TargetState(np.array([0.0, 0.6, 8.0])), [FIG6_CYL])
+    assert strategy.replans == 3
+    assert strategy.plan.time == 0.4
+    np.testing.assert_array_equal(strategy.plan.target, [0.0, 0.6, 8.0])
+
+
+def test_avoidance_feed_forward_and_nudge():
+    # two hunters resting on their (close) vertices: only avoidance acts
+    cfg = PSOStrategyConfig(formation=Formation("auto", 0.4), replan_period=None)
+    strategy = PSOStrategy(cfg, seed=0)
+    target = TargetState(np.array([0.0, 0.0, 5.0]))
+    vertices = target.position + formation_offsets("spread", 2, 0.4)
+    hunters = [HunterState(1, vertices[0]), HunterState(2, vertices[1])]
+    sps = strategy.step(0.0, hunters, target, [])
+    expected = avoidance_accel(vertices, np.zeros((2, 3)), cfg.avoidance)
+    assert np.linalg.norm(expected[0]) > 0.5
+    np.testing.assert_allclose([sp.acceleration for sp in sps], expected, atol=1e-12)
+    np.testing.assert_allclose(sps[0].acceleration, -sps[1].acceleration, atol=1e-12)
+    nudge = sps[0].position - hunters[0].position
+    np.testing.assert_allclose(nudge, cfg.nudge_gain * expected[0], atol=1e-12)
+    np.testing.assert_array_equal(sps[0].velocity, 0.0)
+    assert isinstance(sps[0], Setpoint)
+
+
+def test_setpoint_yaw_points_at_target():
+    strategy = PSOStrategy(seed=0)
+    hunters = [HunterState(i + 1, FIG5_STARTS[i]) for i in range(4)]
+    sps = strategy.step(0.0, hunters, _static(0.0), [])
+    assert sps[0].yaw == pytest.approx(-3 * np.pi / 4)  # from (4, 4) towards the origin
+    assert sps[3].yaw == pytest.approx(np.pi / 4)
+    assert strategy.step(0.1, [], _static(0.1), []) == []

@@ -1,0 +1,144 @@
+"""Time parameterisation: limits by finite differences, the 1.87 s straight line."""
+
+import numpy as np
+import pytest
+
+from gcs.hunt.obstacles import Cylinder
+from gcs.hunt.pso import plan_paths
+from gcs.hunt.trajectory import PathCurve, TrajectoryLimits, time_parameterise
+
+DT = 1e-3
+
+
+def _line(a, b, m=100):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return a + np.linspace(0.0, 1.0, m)[:, None] * (b - a)
+
+
+def _finite_difference_extremes(traj):
+    t = np.arange(0.0, traj.duration + DT / 2, DT)
+    p, _, _ = traj.sample(t)
+    v = np.diff(p, axis=0) / DT
+    a = np.diff(p, n=2, axis=0) / DT**2
+    return np.linalg.norm(v, axis=1).max(), np.linalg.norm(a, axis=1).max()
+
+
+def _fig6_hunter1_path():
+    starts = np.array([[4.0, 4.0, 5.0]])
+    goals = np.array([[1.0, 1.0, 9.0]])
+    cyl = Cylinder(center=(2.5, 2.5), radius=0.5, base=0.0, height=10.0)
+    return plan_paths(starts, goals, [cyl], np.random.default_rng(0)).paths[0].points
+
+
+def test_straight_4_36_m_takes_1_87_s():
+    traj = time_parameterise(_line([4, 4, 5], [1, 1, 4]))
+    d = np.sqrt(19.0)
+    assert traj.length == pytest.approx(d, rel=1e-12)
+    assert traj.duration == pytest.approx(1.87, abs=0.01)
+    assert traj.duration == pytest.approx(2 * np.sqrt(d / 5.0), rel=1e-6)
+    _, v, _ = traj.sample(traj.duration / 2)
+    peak = float(np.linalg.norm(v))
+    assert peak == pytest.approx(np.sqrt(5.0 * d), rel=1e-6)  # 4.67 m/s: never v_max
+    assert peak < 5.0
+
+
+def test_long_straight_is_trapezoidal():
+    traj = time_parameterise(_line([0, 0, 0], [20, 0, 0]))
+    assert traj.duration == pytest.approx(20 / 5 + 5 / 5, abs=1e-3)  # d/v + v/a
+    _, v, a = traj.sample(2.5)
+    np.testing.assert_allclose(v, [5.0, 0.0, 0.0], atol=1e-9)
+    np.testing.assert_allclose(a, 0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("limits", [TrajectoryLimits(), TrajectoryLimits(2.0, 1.5)])
+def test_limits_respected_by_finite_differences(limits):
+    circle = np.linspace(0, 2 * np.pi, 100)
+    paths = [_fig6_hunter1_path(),
+             np.column_stack([2 * np.cos(circle), 2 * np.sin(circle), 0.3 * circle]),
+             _line([0, 0, 0], [20, 5, -3])]
+    for path in paths:
+        traj = time_parameterise(path, limits)
+        v_fd, a_fd = _finite_difference_extremes(traj)
+        assert v_fd <= limits.v_max * 1.001
+        assert a_fd <= limits.a_max * 1.01
+        t = np.linspace(0.0, traj.duration, 500)
+        _, v, a = traj.sample(t)
+        assert np.linalg.norm(v, axis=1).max() <= limits.v_max * 1.001
+        assert np.linalg.norm(a, axis=1).max() <= limits.a_max * 1.01
+
+
+def test_curvature_limits_speed_on_a_tight_circle():
+    th = np.linspace(0, 2 * np.pi, 200)
+    traj = time_parameterise(np.column_stack([np.cos(th), np.sin(th), np.zeros_like(th)]))
+    _, v, _ = traj.sample(traj.duration / 2)
+    # v^2 kappa <= 0.8 a_max with kappa = 1/m
+    assert np.linalg.norm(v) == pytest.approx(np.sqrt(0.8 * 5.0), rel=2e-3)
+
+
+def test_endpoints_rest_and_hold():
+    path = _fig6_hunter1_path()
+    traj = time_parameterise(path)
+    p0, v0, _ = traj.sample(0.0)
+    p1, v1, a1 = traj.sample(traj.duration)
+    np.testing.assert_allclose(p0, path[0], atol=1e-12)
+    np.testing.assert_allclose(p1, path[-1], atol=1e-12)
+    np.testing.assert_array_equal(v0, 0.0)
+    np.testing.assert_array_equal(v1, 0.0)
+    p2, v2, a2 = traj.sample(traj.duration + 10.0)
+    np.testing.assert_array_equal(p2, path[-1])
+    np.testing.assert_array_equal(v2, 0.0)
+    np.testing.assert_array_equal(a2, 0.0)
+
+
+def test_vectorised_sample_matches_scalar():
+    traj = time_parameterise(_fig6_hunter1_path())
+    t = np.array([0.1, 0.7, 1.3, 2.0])
+    p, v, a = traj.sample(t)
+    assert p.shape == v.shape == a.shape == (4, 3)
+    for k, tk in enumerate(t):
+        pk, vk, ak = traj.sample(float(tk))
+        np.testing.assert_array_equal(p[k], pk)
+        np.testing.assert_array_equal(v[k], vk)
+        np.testing.assert_array_equal(a[k], ak)
+
+
+def test_initial_speed_is_kept():
+    traj = time_parameterise(_line([0, 0, 0], [10, 0, 0]), v_start=3.0)
+    _, v, _ = traj.sample(0.0)
+    np.testing.assert_allclose(v, [3.0, 0.0, 0.0], atol=1e-12)
+    # accelerating 3 -> 5 m/s, cruising, braking 5 -> 0: 0.4 + (10-1.6-2.5)/5 + 1.0 s
+    assert traj.duration == pytest.approx(0.4 + 5.9 / 5 + 1.0, abs=1e-3)
+
+
+def test_stationary_and_degenerate_paths():
+    traj = time_parameterise(np.array([[1.0, 2.0, 3.0], [1.0, 2.0, 3.0]]))
+    assert traj.duration == 0.0
+    p, v, a = traj.sample(np.array([0.0, 5.0]))
+    np.testing.assert_array_equal(p, [[1, 2, 3], [1, 2, 3]])
+    np.testing.assert_array_equal(v, 0.0)
+    two = time_parameterise(np.array([[0.0, 0, 0], [1.0, 0, 0]]))
+    assert two.duration == pytest.approx(2 * np.sqrt(1 / 5.0), rel=1e-9)
+    with pytest.raises(ValueError, match="empty"):
+        time_parameterise(np.zeros((0, 3)))
+
+
+def test_invalid_limits_raise():
+    with pytest.raises(ValueError):
+        TrajectoryLimits(v_max=0.0)
+    with pytest.raises(ValueError):
+        TrajectoryLimits(lateral_frac=1.0)
+
+
+def test_path_curve_interpolates_and_keeps_lines_straight():
+    x = np.array([0.0, 0.5, 1.5, 2.0, 3.5])
+    y = np.column_stack([np.sin(x), np.cos(x), x**2])
+    curve = PathCurve.fit(x, y)
+    np.testing.assert_allclose(curve(x), y, atol=1e-12)
+    np.testing.assert_allclose(curve(x[[0, -1]], 2), 0.0, atol=1e-12)  # natural ends
+    line = PathCurve.fit(x, np.outer(x, [1.0, -2.0, 0.5]))
+    s = np.linspace(0, 3.5, 17)
+    np.testing.assert_allclose(line(s), np.outer(s, [1.0, -2.0, 0.5]), atol=1e-12)
+    np.testing.assert_allclose(line(s, 1), np.tile([1.0, -2.0, 0.5], (17, 1)), atol=1e-12)
+    np.testing.assert_allclose(line(s, 2), 0.0, atol=1e-12)
+    with pytest.raises(ValueError):
+        line(s, 3)
