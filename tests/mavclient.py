@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 
 from protocol.mavlink import mavlink, mavutil
@@ -16,6 +17,10 @@ M = mavlink
 
 
 class MavClient:
+    """A GCS-side endpoint on 127.0.0.1:port. A reader thread drains the socket all the
+    time (an unread UDP socket overflows within a second at vehicle rates and then drops
+    exactly the frames a test waits for); ``wait`` consumes what it queued, in order."""
+
     def __init__(self, port: int, sysid: int = 1) -> None:
         self.conn = mavutil.mavlink_connection(
             f"udpin:127.0.0.1:{port}", source_system=245, source_component=190
@@ -24,17 +29,44 @@ class MavClient:
         self.lock = threading.Lock()
         self.last: dict[str, object] = {}
         self.texts: list[str] = []
+        self._queue: deque = deque(maxlen=100_000)
+        self._cv = threading.Condition()
+        self._closed = threading.Event()
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        while not self._closed.is_set():
+            try:
+                m = self.conn.recv_match(blocking=True, timeout=0.1)
+            except OSError:
+                if self._closed.is_set():
+                    return
+                continue
+            if m is None:
+                continue
+            with self._cv:
+                self.last[m.get_type()] = m
+                if m.get_type() == "STATUSTEXT":
+                    self.texts.append(m.text)
+                self._queue.append(m)
+                self._cv.notify_all()
 
     def close(self) -> None:
+        self._closed.set()
+        self._reader.join(2.0)
         self.conn.close()
 
     def recv(self, timeout: float):
-        m = self.conn.recv_match(blocking=True, timeout=timeout)
-        if m is not None:
-            self.last[m.get_type()] = m
-            if m.get_type() == "STATUSTEXT":
-                self.texts.append(m.text)
-        return m
+        """The next queued message, or None after timeout (wall s)."""
+        deadline = time.monotonic() + timeout
+        with self._cv:
+            while not self._queue:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return None
+                self._cv.wait(left)
+            return self._queue.popleft()
 
     def wait(
         self,
@@ -45,7 +77,7 @@ class MavClient:
         types = (mtype,) if isinstance(mtype, str) else mtype
         deadline = time.monotonic() + timeout
         while (left := deadline - time.monotonic()) > 0:
-            m = self.recv(min(left, 0.5))
+            m = self.recv(left)
             if m is None or m.get_type() not in types:
                 continue
             if m.get_srcSystem() != self.sysid:
@@ -53,6 +85,17 @@ class MavClient:
             if cond is None or cond(m):
                 return m
         raise TimeoutError(f"no {types} within {timeout} s")
+
+    def drain(self) -> None:
+        """Forget what queued up so far: later waits see only fresh frames."""
+        with self._cv:
+            self._queue.clear()
+
+    def boot_s(self) -> float:
+        """The vehicle's current simulation time, from the next fresh timestamped message."""
+        self.drain()
+        m = self.wait(("ATTITUDE", "LOCAL_POSITION_NED"), 5.0)
+        return m.time_boot_ms / 1000.0
 
     def heartbeat(self) -> None:
         """Say hello as a GCS: the vehicle answers the address it heard last."""
@@ -75,11 +118,6 @@ class MavClient:
 
     def set_mode(self, main: int, sub: int = 0) -> int:
         return self.command(M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub)
-
-    def boot_s(self) -> float:
-        """The vehicle's latest simulation time, from any timestamped message seen."""
-        m = self.wait(("ATTITUDE", "LOCAL_POSITION_NED"), 5.0)
-        return m.time_boot_ms / 1000.0
 
 
 class SetpointStream:

@@ -8,9 +8,12 @@ import sys
 
 from protocol.geodesy import parse_origin
 from protocol.px4 import DEFAULT_ORIGIN
+from protocol.zenoh_session import ZenohConfigError, ZenohOptions, add_zenoh_arguments
 
 from .params import ParamError, ParamStore
 from .process import PortInUse, VehicleConfig, VehicleProcess, speed_ok
+from .world_coupling import WorldCoupling
+from .world_link import WorldLink
 
 PROG = "uav-vehicle"
 
@@ -67,6 +70,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bind", default="127.0.0.1", help="local address of both links")
     p.add_argument("--remote-host", default="127.0.0.1", help="where the links send first")
     p.add_argument(
+        "--arena",
+        default="default",
+        help="zenoh arena: simulation truth under hunt/<arena>/ (downwash, collisions)",
+    )
+    p.add_argument(
+        "--no-world",
+        action="store_true",
+        help="do not use zenoh at all: no downwash, no collisions",
+    )
+    add_zenoh_arguments(p)
+    p.add_argument(
         "--log-level", default="INFO", choices=["DEBUG", "INFO", "WARNING", "ERROR"], type=str.upper
     )
     return p
@@ -110,7 +124,22 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
-    proc.run()
+    link = None
+    if not args.no_world:
+        try:
+            link = WorldLink.open(
+                ZenohOptions.from_args(args), args.arena, cfg.sysid, speed_factor=cfg.speed
+            )
+        except (ZenohConfigError, ValueError) as e:
+            proc.close()
+            print(f"{PROG}: error: {e}", file=sys.stderr)
+            return 2
+        proc.world_link = WorldCoupling(link, cfg.sysid, cfg.home_en)
+    try:
+        proc.run()
+    finally:
+        if link is not None:
+            link.close()
     return 0
 
 

@@ -105,7 +105,7 @@ class Commander:
     _battery_warned: int = 0
 
     # ---- events -------------------------------------------------------------
-    def _say(self, severity: int, text: str) -> None:
+    def say(self, severity: int, text: str) -> None:
         self.events.append((severity, text))
         log.info("%s", text)
 
@@ -118,13 +118,13 @@ class Commander:
         if self.armed:
             return ACCEPTED
         if self.terminated:
-            self._say(mavlink.MAV_SEVERITY_CRITICAL, "Arming denied: flight terminated")
+            self.say(mavlink.MAV_SEVERITY_CRITICAL, "Arming denied: flight terminated")
             return TEMPORARILY_REJECTED
         if self.mode == FlightMode.OFFBOARD and not self.offboard.ready(now):
-            self._say(mavlink.MAV_SEVERITY_CRITICAL, "Arming denied: no offboard signal")
+            self.say(mavlink.MAV_SEVERITY_CRITICAL, "Arming denied: no offboard signal")
             return TEMPORARILY_REJECTED
         if self.mode not in (FlightMode.HOLD, FlightMode.TAKEOFF, FlightMode.OFFBOARD):
-            self._say(mavlink.MAV_SEVERITY_CRITICAL, "Arming denied: not in a mode that arms")
+            self.say(mavlink.MAV_SEVERITY_CRITICAL, "Arming denied: not in a mode that arms")
             return TEMPORARILY_REJECTED
         self.armed = True
         self._armed_at = now
@@ -134,14 +134,14 @@ class Commander:
         self.home_yaw = self._yaw(state)
         self._hold_target = state.position
         self._hold_yaw = self.home_yaw
-        self._say(mavlink.MAV_SEVERITY_INFO, "Armed by external command")
+        self.say(mavlink.MAV_SEVERITY_INFO, "Armed by external command")
         return ACCEPTED
 
     def disarm(self, force: bool, now: float) -> int:
         if not self.armed:
             return ACCEPTED
         if not self.landed and not force:
-            self._say(mavlink.MAV_SEVERITY_CRITICAL, "Disarming denied: not landed")
+            self.say(mavlink.MAV_SEVERITY_CRITICAL, "Disarming denied: not landed")
             return TEMPORARILY_REJECTED
         self._disarm("Disarmed by external command")
         return ACCEPTED
@@ -150,13 +150,13 @@ class Commander:
         self.armed = False
         self.failsafe = False
         self.mode = FlightMode.HOLD
-        self._say(mavlink.MAV_SEVERITY_INFO, why)
+        self.say(mavlink.MAV_SEVERITY_INFO, why)
 
     def takeoff(
         self, state: RigidBodyState, now: float, altitude_amsl: float, origin_alt: float
     ) -> int:
         if not self.armed:
-            self._say(mavlink.MAV_SEVERITY_CRITICAL, "Takeoff denied: disarmed")
+            self.say(mavlink.MAV_SEVERITY_CRITICAL, "Takeoff denied: disarmed")
             return TEMPORARILY_REJECTED
         if math.isfinite(altitude_amsl):
             up = altitude_amsl - (origin_alt - self.home[2])
@@ -201,7 +201,7 @@ class Commander:
                 AutoSubMode.RTL: FlightMode.RTL,
             }.get(sub)
             if sub == AutoSubMode.MISSION:
-                self._say(mavlink.MAV_SEVERITY_CRITICAL, "Mission rejected: no mission")
+                self.say(mavlink.MAV_SEVERITY_CRITICAL, "Mission rejected: no mission")
                 return TEMPORARILY_REJECTED
             if wanted is None:
                 return DENIED
@@ -215,7 +215,7 @@ class Commander:
             return ACCEPTED
         if main == MainMode.OFFBOARD:
             if not self.offboard.ready(now):
-                self._say(
+                self.say(
                     mavlink.MAV_SEVERITY_CRITICAL,
                     "Switching to Offboard denied: no offboard signal",
                 )
@@ -229,21 +229,21 @@ class Commander:
             MainMode.STABILIZED,
             MainMode.ACRO,
         ):
-            self._say(mavlink.MAV_SEVERITY_CRITICAL, "Mode denied: no manual control (RC) input")
+            self.say(mavlink.MAV_SEVERITY_CRITICAL, "Mode denied: no manual control (RC) input")
             return TEMPORARILY_REJECTED
         return DENIED
 
     def terminate(self) -> int:
         self.terminated = True
         self.armed = False
-        self._say(mavlink.MAV_SEVERITY_EMERGENCY, "Flight termination active")
+        self.say(mavlink.MAV_SEVERITY_EMERGENCY, "Flight termination active")
         return ACCEPTED
 
     def crash(self, why: str) -> None:
         """A collision stopped the motors, like a real crash."""
         self.terminated = True
         self.armed = False
-        self._say(mavlink.MAV_SEVERITY_CRITICAL, why)
+        self.say(mavlink.MAV_SEVERITY_CRITICAL, why)
 
     # ---- mode bookkeeping --------------------------------------------------
     def _set_mode(self, mode: FlightMode, now: float, state: RigidBodyState) -> None:
@@ -262,7 +262,7 @@ class Commander:
             self._hold_yaw = self._yaw(state)
             self._hold_target = state.position
         if mode != self.mode:
-            self._say(mavlink.MAV_SEVERITY_INFO, f"Mode: {_MODE_NAMES.get(mode, mode.name)}")
+            self.say(mavlink.MAV_SEVERITY_INFO, f"Mode: {_MODE_NAMES.get(mode, mode.name)}")
         self.mode = mode
         if mode != FlightMode.OFFBOARD:
             self.failsafe = self.failsafe and mode in (
@@ -309,20 +309,20 @@ class Commander:
             if not self.landed and now - self._maybe_landed_since >= 0.3:
                 self.landed = True
                 self._landed_since = now
-                self._say(mavlink.MAV_SEVERITY_INFO, "Landing detected")
+                self.say(mavlink.MAV_SEVERITY_INFO, "Landing detected")
         else:
             self._maybe_landed_since = None
             if self.landed and (state.position[2] < -0.1 or not near_ground):
                 self.landed = False
                 self._flew_since_arming = True
                 if self.armed:
-                    self._say(mavlink.MAV_SEVERITY_INFO, "Takeoff detected")
+                    self.say(mavlink.MAV_SEVERITY_INFO, "Takeoff detected")
 
     def _offboard_lost(self, now: float, state: RigidBodyState) -> None:
         action = int(self.params["COM_OBL_RC_ACT"])
         self.failsafe = True
         names = {3: "Return", 4: "Land", 6: "Terminate", 7: "Disarm"}
-        self._say(
+        self.say(
             mavlink.MAV_SEVERITY_CRITICAL,
             f"Failsafe activated: offboard signal lost, {names.get(action, 'Hold')}",
         )
@@ -353,7 +353,7 @@ class Commander:
             return
         self._battery_warned = level
         name = {1: "Low", 2: "Critical", 3: "Emergency"}[level]
-        self._say(
+        self.say(
             mavlink.MAV_SEVERITY_WARNING if level == 1 else mavlink.MAV_SEVERITY_CRITICAL,
             f"{name} battery level",
         )
@@ -445,7 +445,7 @@ class Commander:
             if abs(state.position[2] - ret_z) < 0.3:
                 self._rtl_phase = "return"
                 self._hold_target = (self.home[0], self.home[1], ret_z)
-                self._say(mavlink.MAV_SEVERITY_INFO, "RTL: return at altitude")
+                self.say(mavlink.MAV_SEVERITY_INFO, "RTL: return at altitude")
             return TrajectorySetpoint(
                 (self._hold_target[0], self._hold_target[1], ret_z), yaw=self._hold_yaw
             )
@@ -454,7 +454,7 @@ class Commander:
             if math.hypot(state.position[0] - tx, state.position[1] - ty) < 0.3:
                 self._rtl_phase = "land"
                 self._land_xy = (tx, ty)
-                self._say(mavlink.MAV_SEVERITY_INFO, "RTL: land")
+                self.say(mavlink.MAV_SEVERITY_INFO, "RTL: land")
             return TrajectorySetpoint((tx, ty, tz), yaw=self._hold_yaw)
         return self._land_setpoint()
 
