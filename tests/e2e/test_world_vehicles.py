@@ -187,3 +187,20 @@ def test_cylinder_collision_reported_and_near_pass_is_not(
     finally:
         hit.close()
         near.close()
+
+
+def test_vehicle_flies_without_zenoh_and_says_so_once(processes):
+    from protocol.zenoh_session import free_tcp_port
+
+    dead = f"tcp/127.0.0.1:{free_tcp_port()}"  # nobody listens here
+    p = processes.vehicle(0, SPEED, None, None, "--arena", "nowhere", "--zenoh-connect", dead)
+    c = MavClient(14540, sysid=1)
+    try:
+        takeoff(c, 2.0)
+        lp = c.wait("LOCAL_POSITION_NED", 5)
+        assert -lp.z == pytest.approx(2.0, abs=0.3)
+    finally:
+        c.close()
+    log = processes.log(p)
+    assert log.count("zenoh unavailable") == 1, log
+    assert "flying without downwash and collisions" in log
