@@ -1,0 +1,235 @@
+"""The run report: one JSON object per run, and the demo's comparison table.
+
+:func:`build_report` returns a dict with exactly these fields::
+
+    scenario (str), strategy (str), control (str), speed_factor (float), seed (int),
+    captured (bool), capture_time_s (float | null), total_path_length_m (float),
+    lower_bound_m (float | null),
+    vehicles: [{sysid (int), path_length_m (float), final_vertex_error_m (float | null),
+                downwash_exposure_s (float), collided (bool)}, ...]   (in sysid order)
+    min_separation_m (float | null), min_obstacle_clearance_m (float | null),
+    collisions (int), downwash_exposure_s (float), mean_tracking_error_m (float | null),
+    wall_time_s (float | null)
+
+Metric definitions: :mod:`mission.metrics`. The per-vehicle downwash and collision figures
+come from simulation truth (``hunt/<arena>/truth/vehicle/<sysid>``), passed in as a mapping
+``sysid -> (downwash_exposure_s, collided, collisions)`` (or anything with those attributes,
+e.g. :class:`protocol.payloads.VehicleTruth`); a vehicle missing from it counts as 0 s, not
+collided, 0 collisions (unknown, e.g. real hardware). ``collided`` is whether the vehicle
+ever collided (``collisions > 0`` or the flag set). The top-level ``collisions`` is the sum
+of the per-vehicle collision counts and ``downwash_exposure_s`` the sum of the exposures
+(vehicle-seconds).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from mission.metrics import Metrics, compute_metrics
+from mission.recording import Recording
+
+if TYPE_CHECKING:  # pragma: no cover
+    from mission.scenario import Scenario
+
+REPORT_FIELDS: tuple[str, ...] = (
+    "scenario",
+    "strategy",
+    "control",
+    "speed_factor",
+    "seed",
+    "captured",
+    "capture_time_s",
+    "total_path_length_m",
+    "lower_bound_m",
+    "vehicles",
+    "min_separation_m",
+    "min_obstacle_clearance_m",
+    "collisions",
+    "downwash_exposure_s",
+    "mean_tracking_error_m",
+    "wall_time_s",
+)
+VEHICLE_FIELDS: tuple[str, ...] = (
+    "sysid",
+    "path_length_m",
+    "final_vertex_error_m",
+    "downwash_exposure_s",
+    "collided",
+)
+
+# The seed paper's total trajectory lengths (m), by (scenario, strategy).
+PAPER_TOTAL_LENGTH_M: dict[tuple[str, str], float] = {
+    ("fig4", "pso"): 26.30,
+    ("fig4", "flocking"): 36.00,
+    ("fig5", "pso"): 36.07,
+    ("fig5", "sliding_mode"): 57.02,
+    ("fig6", "pso"): 53.94,
+    ("fig6", "sliding_mode"): 65.51,
+}
+
+TruthInput = tuple[float, bool, int] | Any
+
+
+def _truth(value: TruthInput | None) -> tuple[float, bool, int]:
+    if value is None:
+        return 0.0, False, 0
+    if hasattr(value, "downwash_exposure_s"):
+        exposure = float(value.downwash_exposure_s)
+        count = int(getattr(value, "collisions", 0))
+        collided = bool(getattr(value, "collided", False)) or count > 0
+        return exposure, collided, count
+    exposure, collided, count = value
+    return float(exposure), bool(collided) or int(count) > 0, int(count)
+
+
+def _num(x: float | None) -> float | None:
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def build_report(
+    scenario: Scenario,
+    recording: Recording,
+    *,
+    wall_time_s: float | None = None,
+    truth: Mapping[int, TruthInput] | None = None,
+    metrics: Metrics | None = None,
+) -> dict[str, Any]:
+    """The report of one run (fields in the module docstring). ``metrics`` defaults to
+    :func:`mission.metrics.compute_metrics` of the recording."""
+    m = metrics if metrics is not None else compute_metrics(recording, scenario)
+    truth = truth or {}
+    vehicles = []
+    total_collisions = 0
+    total_exposure = 0.0
+    for sysid in recording.sysids:
+        exposure, collided, count = _truth(truth.get(sysid))
+        total_collisions += count
+        total_exposure += exposure
+        vehicles.append(
+            {
+                "sysid": int(sysid),
+                "path_length_m": float(m.path_length_m.get(sysid, 0.0)),
+                "final_vertex_error_m": _num(m.final_vertex_error_m.get(sysid)),
+                "downwash_exposure_s": exposure,
+                "collided": collided,
+            }
+        )
+    return {
+        "scenario": scenario.name,
+        "strategy": scenario.strategy.name,
+        "control": scenario.control.mode,
+        "speed_factor": float(scenario.speed_factor),
+        "seed": int(scenario.seed),
+        "captured": bool(m.captured),
+        "capture_time_s": _num(m.capture_time_s),
+        "total_path_length_m": float(m.total_path_length_m),
+        "lower_bound_m": _num(m.lower_bound_m),
+        "vehicles": vehicles,
+        "min_separation_m": _num(m.min_separation_m),
+        "min_obstacle_clearance_m": _num(m.min_obstacle_clearance_m),
+        "collisions": total_collisions,
+        "downwash_exposure_s": total_exposure,
+        "mean_tracking_error_m": _num(m.mean_tracking_error_m),
+        "wall_time_s": _num(wall_time_s),
+    }
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple | np.ndarray):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, bool | np.bool_):
+        return bool(value)
+    if isinstance(value, int | np.integer):
+        return int(value)
+    if isinstance(value, float | np.floating):
+        return float(value) if math.isfinite(value) else None
+    return value
+
+
+def report_json(report: Mapping[str, Any]) -> str:
+    """The report as JSON text (NaN and infinities become null, indent 2)."""
+    return json.dumps(_jsonable(report), indent=2, allow_nan=False) + "\n"
+
+
+def write_report_json(report: Mapping[str, Any], path: str | Path) -> Path:
+    path = Path(path)
+    path.write_text(report_json(report))
+    return path
+
+
+# ---------------------------------------------------------------------------------------------
+# the demo's table
+
+TABLE_COLUMNS = (
+    "figure",
+    "captured",
+    "capture time s",
+    "total length m",
+    "paper m",
+    "lower bound m",
+    "length/bound",
+)
+
+
+def _cell(x: Any, digits: int = 2) -> str:
+    if x is None:
+        return "-"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, int | float):
+        return f"{x:.{digits}f}" if math.isfinite(x) else "-"
+    return str(x)
+
+
+def format_table(rows: Sequence[Mapping[str, Any]]) -> str:
+    """A fixed-width text table, one line per result, columns :data:`TABLE_COLUMNS`.
+
+    Each row is a report (``build_report``) or any mapping with ``total_path_length_m``,
+    ``lower_bound_m``, ``captured``, ``capture_time_s``; ``figure`` (default: its
+    ``scenario``) names the line and ``paper_m`` (default: :data:`PAPER_TOTAL_LENGTH_M` for
+    the figure and its ``strategy``, default ``pso``) the paper's total length.
+    length/bound = total length / lower bound.
+    """
+    body = []
+    for row in rows:
+        figure = row.get("figure", row.get("scenario", "?"))
+        strategy = row.get("strategy", "pso")
+        paper = row.get("paper_m", PAPER_TOTAL_LENGTH_M.get((str(figure), str(strategy))))
+        total = row.get("total_path_length_m")
+        bound = row.get("lower_bound_m")
+        ratio = total / bound if total is not None and bound else None
+        body.append(
+            [
+                str(figure),
+                _cell(bool(row.get("captured", False))),
+                _cell(row.get("capture_time_s")),
+                _cell(total),
+                _cell(paper),
+                _cell(bound),
+                _cell(ratio),
+            ]
+        )
+    widths = [
+        max(len(h), *(len(r[j]) for r in body)) if body else len(h)
+        for j, h in enumerate(TABLE_COLUMNS)
+    ]
+
+    def line(cells: Sequence[str]) -> str:
+        first = cells[0].ljust(widths[0])
+        rest = [c.rjust(w) for c, w in zip(cells[1:], widths[1:], strict=True)]
+        return "  ".join([first, *rest]).rstrip()
+
+    out = [line(TABLE_COLUMNS), line(["-" * w for w in widths])]
+    out.extend(line(r) for r in body)
+    return "\n".join(out) + "\n"
