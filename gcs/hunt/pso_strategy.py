@@ -97,6 +97,12 @@ class PSOStrategy:
     def plan(self) -> HuntPlan | None:
         return self._plan
 
+    def vertex_offsets(self) -> dict[int, np.ndarray]:
+        plan = self._plan
+        if plan is None:
+            return {}
+        return {s: plan.vertex_offset(i) for i, s in enumerate(plan.sysids)}
+
     def _needs_replan(self, t: float, sysids: tuple[int, ...], target: TargetState,
                       obstacles: tuple[Obstacle, ...]) -> bool:
         plan = self._plan

@@ -93,3 +93,10 @@ class Strategy(Protocol):
     ) -> list[Setpoint]:
         """Set-points at time ``t``, one per hunter, in the order of ``hunters``."""
         ...
+
+    def vertex_offsets(self) -> dict[int, np.ndarray]:
+        """Each hunter's assigned vertex as an offset from the target (ENU, m), by sysid.
+
+        Empty before the first step. What capture is measured against.
+        """
+        ...

@@ -173,15 +173,18 @@ def time_parameterise(
     curve = PathCurve.fit(arc, pts)
     # the speed profile lives on knots evenly spaced along the path
     arc = np.linspace(0.0, arc[-1], max(n_knots, pts.shape[0]))
-    d1 = curve(arc, 1)
-    d2 = curve(arc, 2)
+    # Curvature on a 4x finer grid, so a short bend between two knots is not missed; each
+    # knot takes the largest curvature within one knot spacing of it.
+    sub = 4
+    fine = np.linspace(0.0, arc[-1], sub * (arc.size - 1) + 1)
+    d1 = curve(fine, 1)
+    d2 = curve(fine, 2)
     n1 = np.linalg.norm(d1, axis=1)
-    kappa = np.linalg.norm(np.cross(d1, d2), axis=1) / np.maximum(n1, 1e-12) ** 3
-    # largest curvature around each knot (its two neighbours included)
-    kappa_node = kappa.copy()
-    kappa_node[1:] = np.maximum(kappa_node[1:], kappa[:-1])
-    kappa_node[:-1] = np.maximum(kappa_node[:-1], kappa[1:])
-    kappa_seg = np.minimum(kappa_node[1:], kappa_node[:-1])
+    kappa_fine = np.linalg.norm(np.cross(d1, d2), axis=1) / np.maximum(n1, 1e-12) ** 3
+    padded = np.pad(kappa_fine, sub, mode="edge")
+    windows = np.lib.stride_tricks.sliding_window_view(padded, 2 * sub + 1)[::sub]
+    kappa_node = windows.max(axis=1)
+    kappa_seg = np.maximum(kappa_node[1:], kappa_node[:-1])  # the sharper end of a segment
     a_max, v_max = limits.a_max, limits.v_max
     lat = limits.lateral_frac * a_max
     v2_lim = np.minimum(v_max * v_max, lat / np.maximum(kappa_node, 1e-12))

@@ -1,0 +1,130 @@
+"""One GCS control tick of the hunt: picture + hunters -> strategy -> vehicle commands.
+
+Pure (no I/O, time passed in). In position mode each hunter gets its
+strategy setpoint (position + velocity + acceleration feed-forward, yaw);
+the vehicle's own controller closes the loop. In attitude mode the GCS's
+cascade PI (paper eq. 14-16) closes it and each hunter gets an attitude
+quaternion (NED/FRD, as SET_ATTITUDE_TARGET carries it) and a collective
+thrust. A hunter whose link is lost stays in the strategy's picture at its
+last known state, so the others keep their vertices, but gets no command.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from gcs.hunt.cascade_pi import (
+    DEFAULT_GAINS,
+    DEFAULT_LIMITS,
+    PIGains,
+    PIState,
+    ThrustLimits,
+    position_control,
+)
+from gcs.hunt.obstacles import Box, Cylinder, Obstacle, Sphere
+from gcs.hunt.strategy import HunterState, Setpoint, Strategy, TargetState
+from protocol.payloads import Obstacle as ObstaclePayload
+
+ControlMode = Literal["position", "attitude"]
+
+
+@dataclass(frozen=True, eq=False)
+class PositionCommand:
+    """World ENU position/velocity/acceleration setpoint and ENU yaw (None: keep)."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    yaw: float | None
+
+
+@dataclass(frozen=True, eq=False)
+class AttitudeCommand:
+    """Attitude quaternion (w, x, y, z) body FRD -> NED, collective thrust 0..1."""
+
+    q_ned: np.ndarray
+    thrust: float
+
+
+Command = PositionCommand | AttitudeCommand
+
+
+def hunt_obstacles(obstacles: Sequence[ObstaclePayload]) -> tuple[Obstacle, ...]:
+    """The planner's geometry of the obstacles the picture holds."""
+    out: list[Obstacle] = []
+    for o in obstacles:
+        x, y, z = o.centre
+        if o.kind == "cylinder":
+            out.append(Cylinder(center=(x, y), radius=o.radius, base=z, height=o.height))
+        elif o.kind == "sphere":
+            out.append(Sphere(center=(x, y, z), radius=o.radius))
+        else:
+            out.append(Box(center=(x, y, z), half_sizes=tuple(o.half_extents)))
+    return tuple(out)
+
+
+class HuntController:
+    def __init__(
+        self,
+        strategy: Strategy,
+        control: ControlMode = "position",
+        gains: PIGains = DEFAULT_GAINS,
+        limits: ThrustLimits = DEFAULT_LIMITS,
+    ) -> None:
+        if control not in ("position", "attitude"):
+            raise ValueError(f"control must be position or attitude, got {control!r}")
+        self.strategy = strategy
+        self.control = control
+        self.gains = gains
+        self.limits = limits
+        self._pi: dict[int, PIState] = {}
+        self.last_setpoints: dict[int, Setpoint] = {}
+
+    def reset(self) -> None:
+        self.strategy.reset()
+        self._pi.clear()
+        self.last_setpoints.clear()
+
+    def tick(
+        self,
+        t: float,
+        dt: float,
+        hunters: Sequence[HunterState],
+        target: TargetState,
+        obstacles: Sequence[Obstacle],
+        linked: Mapping[int, bool] | None = None,
+    ) -> dict[int, Command]:
+        """Commands for the hunters whose link is up (``linked[sysid]``, default all)."""
+        setpoints = self.strategy.step(t, hunters, target, obstacles)
+        by_id = {h.sysid: h for h in hunters}
+        out: dict[int, Command] = {}
+        for sp in setpoints:
+            self.last_setpoints[sp.sysid] = sp
+            if linked is not None and not linked.get(sp.sysid, True):
+                self._pi.pop(sp.sysid, None)  # restart the integrator when it comes back
+                continue
+            if self.control == "position":
+                out[sp.sysid] = PositionCommand(sp.position, sp.velocity, sp.acceleration, sp.yaw)
+                continue
+            h = by_id[sp.sysid]
+            state = self._pi.get(sp.sysid) or PIState.zeros()
+            yaw = sp.yaw if sp.yaw is not None else 0.0
+            att, state = position_control(
+                state,
+                h.position,
+                h.velocity,
+                sp.position,
+                sp.velocity,
+                sp.acceleration,
+                yaw,
+                dt,
+                self.gains,
+                self.limits,
+            )
+            self._pi[sp.sysid] = state
+            out[sp.sysid] = AttitudeCommand(np.asarray(att.q, dtype=float), float(att.thrust))
+        return out

@@ -1,0 +1,199 @@
+"""Starts and stops the processes of a SITL run: zenoh router, world, vehicles.
+
+The router is a zenoh session in this process (router mode on tcp/127.0.0.1,
+a free port); the world and each vehicle are child processes, clients of it.
+Children die with the launcher even if it is killed outright (Linux
+PR_SET_PDEATHSIG), and every exit path (normal end, Ctrl-C, a child's crash,
+a failed start) ends with no process and no port left behind.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import logging
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from protocol.px4 import GCS_LOCAL_PORT, OFFBOARD_LOCAL_PORT
+from protocol.zenoh_session import close_quietly, host_router
+
+log = logging.getLogger(__name__)
+
+_PR_SET_PDEATHSIG = 1
+STOP_TIMEOUT_S = 5.0
+
+
+class LaunchError(RuntimeError):
+    """A child failed to start or died; the message says which and why."""
+
+
+def _die_with_parent() -> None:  # runs in the child between fork and exec
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    except OSError:
+        pass
+
+
+@dataclass
+class Child:
+    name: str
+    proc: subprocess.Popen
+    log_path: Path
+    expected_exit: bool = False
+
+    def tail(self, lines: int = 5) -> str:
+        try:
+            text = self.log_path.read_text(errors="replace").strip().splitlines()
+        except OSError:
+            return ""
+        return "\n".join(text[-lines:])
+
+    def error_line(self) -> str:
+        """The child's own error message (an 'error:' line) or its last log line."""
+        try:
+            text = self.log_path.read_text(errors="replace").strip().splitlines()
+        except OSError:
+            return ""
+        for line in reversed(text):
+            if "error:" in line:
+                return line.strip()
+        return text[-1].strip() if text else ""
+
+
+@dataclass
+class Launcher:
+    """Owns the run's processes. Use as a context manager."""
+
+    log_dir: Path
+    arena: str
+    speed: float
+    python: str = sys.executable
+    children: list[Child] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.router = None
+        self.endpoint: str | None = None
+
+    def __enter__(self) -> Launcher:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    # ---- starting -------------------------------------------------------------------------
+    def start_router(self) -> str:
+        self.router, self.endpoint = host_router()
+        log.info("zenoh router on %s", self.endpoint)
+        return self.endpoint
+
+    def zenoh_args(self) -> list[str]:
+        return ["--zenoh-connect", self.endpoint] if self.endpoint else []
+
+    def _spawn(self, name: str, args: Sequence[str]) -> Child:
+        path = self.log_dir / f"{name}.log"
+        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        with open(path, "wb") as err:
+            proc = subprocess.Popen(
+                [self.python, *args],
+                stdin=subprocess.DEVNULL,
+                stdout=err,
+                stderr=subprocess.STDOUT,
+                env=env,
+                preexec_fn=_die_with_parent,
+            )
+        child = Child(name, proc, path)
+        self.children.append(child)
+        log.debug("started %s (pid %d)", name, proc.pid)
+        return child
+
+    def start_world(self, world: dict) -> Child:
+        path = self.log_dir / "world.json"
+        path.write_text(json.dumps(world, indent=1))
+        return self._spawn(
+            "world",
+            [
+                "-m",
+                "mission.world_process",
+                "--arena",
+                self.arena,
+                "--world-file",
+                str(path),
+                "--speed",
+                str(self.speed),
+                "--log-level",
+                "INFO",
+                *self.zenoh_args(),
+            ],
+        )
+
+    def start_vehicle(
+        self, instance: int, home: tuple[float, float], params: dict[str, float] | None = None
+    ) -> Child:
+        args = [
+            "-m",
+            "vehicle_emulator",
+            "--instance",
+            str(instance),
+            "--home",
+            f"{home[0]},{home[1]}",
+            "--speed",
+            str(self.speed),
+            "--arena",
+            self.arena,
+            "--log-level",
+            "INFO",
+            *self.zenoh_args(),
+        ]
+        for name, value in (params or {}).items():
+            args += ["--param", f"{name}={value}"]
+        return self._spawn(f"vehicle{instance}", args)
+
+    # ---- watching -------------------------------------------------------------------------
+    def check(self) -> None:
+        """Raise LaunchError if any child has exited when it should not have."""
+        for child in self.children:
+            rc = child.proc.poll()
+            if rc is not None and not child.expected_exit:
+                why = child.error_line() or f"exit code {rc}"
+                raise LaunchError(f"{child.name} exited (code {rc}): {why}")
+
+    def wait_started(self, seconds: float = 0.5) -> None:
+        """Fail fast on children that die at start (bad option, busy port)."""
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.check()
+            time.sleep(0.02)
+        self.check()
+
+    # ---- stopping -------------------------------------------------------------------------
+    def stop(self) -> None:
+        for child in self.children:
+            child.expected_exit = True
+            if child.proc.poll() is None:
+                child.proc.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + STOP_TIMEOUT_S
+        for child in self.children:
+            left = max(deadline - time.monotonic(), 0.1)
+            try:
+                child.proc.wait(timeout=left)
+            except subprocess.TimeoutExpired:
+                log.warning("%s did not stop in %.0f s: killing it", child.name, STOP_TIMEOUT_S)
+                child.proc.kill()
+                child.proc.wait(timeout=5)
+        close_quietly(self.router)
+        self.router = None
+
+
+def vehicle_ports(instance: int) -> tuple[int, int]:
+    return OFFBOARD_LOCAL_PORT + instance, GCS_LOCAL_PORT + instance
+
+
+__all__ = ["Child", "LaunchError", "Launcher", "vehicle_ports"]
