@@ -1,0 +1,220 @@
+"""`uav-hunt`: run scenarios, the paper's demo, the world process; list scenarios."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import sys
+import time
+from pathlib import Path
+
+PROG = "uav-hunt"
+DEMO_FIGURES = ("fig4", "fig5", "fig6", "fig7")
+
+
+def _fail(message: str) -> int:
+    print(f"{PROG}: error: {message}", file=sys.stderr)
+    return 2
+
+
+def _speed(text: str) -> float:
+    try:
+        k = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(k) and 0.05 <= k <= 100):
+        raise argparse.ArgumentTypeError(f"must be in 0.05..100, got {text}")
+    return k
+
+
+def _seed(text: str) -> int:
+    try:
+        s = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if s < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {s}")
+    return s
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=PROG, description=__doc__)
+    p.add_argument(
+        "--log-level",
+        default="WARNING",
+        type=str.upper,
+        choices=["DEBUG", "INFO", "WARNING", "ERROR"],
+    )
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    run = sub.add_parser("run", help="fly one scenario and write its report and plots")
+    run.add_argument("scenario", help="a scenario file, or a shipped name (see `scenarios`)")
+    run.add_argument("--strategy", help="override the scenario's strategy")
+    run.add_argument("--control", choices=["position", "attitude"])
+    run.add_argument("--speed", type=_speed, help="simulation speed factor K")
+    run.add_argument("--seed", type=_seed)
+    run.add_argument("--out", type=Path, help="output folder (default runs/<scenario>)")
+    mode = run.add_mutually_exclusive_group()
+    mode.add_argument(
+        "--inprocess",
+        action="store_true",
+        help="step the vehicle models in this process, in lockstep (fast, exact)",
+    )
+    mode.add_argument(
+        "--external",
+        action="store_true",
+        help="fly vehicles that are already running (PX4 SITL, emulators)",
+    )
+    run.add_argument(
+        "--connect",
+        action="append",
+        default=[],
+        metavar="URL",
+        help="with --external: connection per vehicle (default PX4 SITL ports)",
+    )
+    run.add_argument("--no-plots", action="store_true")
+    run.add_argument("--json", action="store_true", help="print the report as JSON")
+
+    demo = sub.add_parser("demo", help="the paper's Figs. 4-7 in one table")
+    demo.add_argument("--out", type=Path, default=Path("runs/demo"))
+    demo.add_argument(
+        "--inprocess",
+        action="store_true",
+        help="in-process models instead of SITL processes (faster)",
+    )
+    demo.add_argument("--speed", type=_speed, help="simulation speed factor K")
+
+    sub.add_parser("scenarios", help="list the shipped scenarios")
+    sub.add_parser("world", help="the world process (started by `run`)", add_help=False)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["world"]:
+        from mission import world_process
+
+        return world_process.main(argv[1:])
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=args.log_level, format="%(levelname)s %(name)s: %(message)s")
+    try:
+        if args.command == "scenarios":
+            return _scenarios()
+        if args.command == "run":
+            return _run(args)
+        if args.command == "demo":
+            return _demo(args)
+    except KeyboardInterrupt:
+        print(f"\n{PROG}: interrupted; all processes stopped", file=sys.stderr)
+        return 130
+    return 2
+
+
+def _load(name: str, args) -> object:
+    from mission.scenario import find_scenario, load_scenario
+
+    scenario = load_scenario(find_scenario(name))
+    return scenario.with_overrides(
+        strategy=getattr(args, "strategy", None),
+        control=getattr(args, "control", None),
+        speed_factor=getattr(args, "speed", None),
+        seed=getattr(args, "seed", None),
+    )
+
+
+def _scenarios() -> int:
+    from mission.scenario import find_scenario, list_scenarios, load_scenario
+
+    for name in list_scenarios():
+        s = load_scenario(find_scenario(name))
+        print(f"{name:<18} {s.vehicles.count:>2} hunters  {s.description}")
+    return 0
+
+
+def _run(args) -> int:
+    from mission.launcher import LaunchError
+    from mission.run import RunOptions, execute_run
+    from mission.scenario import ScenarioError
+    from mission.strategies import StrategyUnavailable
+
+    try:
+        scenario = _load(args.scenario, args)
+    except ScenarioError as e:
+        return _fail(str(e))
+    mode = "inprocess" if args.inprocess else "external" if args.external else "sitl"
+    if args.connect and mode != "external":
+        return _fail("--connect goes with --external")
+    out = args.out or Path("runs") / scenario.name
+    options = RunOptions(
+        out_dir=out,
+        mode=mode,
+        control=args.control,
+        plots=not args.no_plots,
+        progress=not args.json,
+        external_connections=tuple(args.connect),
+    )
+    try:
+        report = execute_run(scenario, options)
+    except (LaunchError, StrategyUnavailable) as e:
+        return _fail(str(e))
+    except TimeoutError as e:
+        return _fail(f"{scenario.name}: {e}")
+    if args.json:
+        from mission.report import report_json
+
+        print(report_json(report))
+    else:
+        _summary(report, out)
+    return 0 if report["captured"] else 1
+
+
+def _summary(report: dict, out: Path) -> None:
+    cap = (
+        f"captured in {report['capture_time_s']:.2f} s"
+        if report["captured"]
+        else "NOT captured within the time limit"
+    )
+    print(
+        f"{report['scenario']}: {cap}; total path {report['total_path_length_m']:.2f} m "
+        f"(lower bound {report['lower_bound_m']:.2f} m); collisions {report['collisions']}; "
+        f"min separation {report['min_separation_m']:.2f} m"
+    )
+    print(f"report, trajectories and plots in {out}/")
+
+
+def _demo(args) -> int:
+    from mission.launcher import LaunchError
+    from mission.report import format_table
+    from mission.run import RunOptions, execute_run
+    from mission.scenario import ScenarioError
+
+    rows = []
+    t0 = time.monotonic()
+    mode = "inprocess" if args.inprocess else "sitl"
+    print(
+        f"{PROG} demo: the seed paper's Figs. 4-7, {mode} "
+        f"({'vehicle processes over MAVLink + zenoh' if mode == 'sitl' else 'lockstep'})",
+        file=sys.stderr,
+    )
+    for fig in DEMO_FIGURES:
+        try:
+            scenario = _load(fig, args)
+        except ScenarioError as e:
+            return _fail(str(e))
+        print(f"-- {fig}: {scenario.description}", file=sys.stderr)
+        try:
+            report = execute_run(scenario, RunOptions(out_dir=args.out / fig, mode=mode))
+        except LaunchError as e:
+            return _fail(str(e))
+        report["figure"] = fig
+        rows.append(report)
+    print(format_table(rows))
+    (args.out / "summary.json").write_text(json.dumps(rows, indent=1, default=str))
+    print(f"\nplots and reports in {args.out}/<figure>/ ({time.monotonic() - t0:.0f} s)")
+    return 0 if all(r["captured"] for r in rows) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
