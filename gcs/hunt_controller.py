@@ -84,6 +84,10 @@ class HuntController:
         self._pi: dict[int, PIState] = {}
         self.last_setpoints: dict[int, Setpoint] = {}
 
+    def _integral(self, sysid: int) -> np.ndarray:
+        pi = self._pi.get(sysid)
+        return np.zeros(3) if pi is None else np.asarray(pi.integral, dtype=float).reshape(3)
+
     def reset(self) -> None:
         self.strategy.reset()
         self._pi.clear()
@@ -102,6 +106,7 @@ class HuntController:
         setpoints = self.strategy.step(t, hunters, target, obstacles)
         by_id = {h.sysid: h for h in hunters}
         out: dict[int, Command] = {}
+        live: list[Setpoint] = []
         for sp in setpoints:
             self.last_setpoints[sp.sysid] = sp
             if linked is not None and not linked.get(sp.sysid, True):
@@ -109,22 +114,27 @@ class HuntController:
                 continue
             if self.control == "position":
                 out[sp.sysid] = PositionCommand(sp.position, sp.velocity, sp.acceleration, sp.yaw)
-                continue
-            h = by_id[sp.sysid]
-            state = self._pi.get(sp.sysid) or PIState.zeros()
-            yaw = sp.yaw if sp.yaw is not None else 0.0
+            else:
+                live.append(sp)
+        if live:
+            # One vectorised cascade-PI step for every linked hunter.
+            hs = [by_id[sp.sysid] for sp in live]
+            state = PIState(np.array([self._integral(sp.sysid) for sp in live]))
             att, state = position_control(
                 state,
-                h.position,
-                h.velocity,
-                sp.position,
-                sp.velocity,
-                sp.acceleration,
-                yaw,
+                np.array([h.position for h in hs]),
+                np.array([h.velocity for h in hs]),
+                np.array([sp.position for sp in live]),
+                np.array([sp.velocity for sp in live]),
+                np.array([sp.acceleration for sp in live]),
+                np.array([sp.yaw if sp.yaw is not None else 0.0 for sp in live]),
                 dt,
                 self.gains,
                 self.limits,
             )
-            self._pi[sp.sysid] = state
-            out[sp.sysid] = AttitudeCommand(np.asarray(att.q, dtype=float), float(att.thrust))
+            q = np.asarray(att.q, dtype=float).reshape(len(live), 4)
+            thrust = np.asarray(att.thrust, dtype=float).reshape(len(live))
+            for i, sp in enumerate(live):
+                self._pi[sp.sysid] = PIState(np.array(state.integral[i]))
+                out[sp.sysid] = AttitudeCommand(q[i], float(thrust[i]))
         return out

@@ -135,6 +135,7 @@ async def fly_hunt(
     dt = 1.0 / (POSITION_RATE_HZ if control == "position" else ATTITUDE_RATE_HZ)
     monitor = CaptureMonitor(scenario.capture.radius, scenario.capture.hold_s)
     t0 = backend.now()
+    t_prev = t0 - dt
     rec.mark_hunt_start(t0)
     log.info("phase hunt: strategy %s, control %s", scenario.strategy.name, control)
     while True:
@@ -149,7 +150,10 @@ async def fly_hunt(
                 break
             continue
         obstacles = hunt_obstacles(backend.obstacles())
-        cmds = controller.tick(t, dt, hunters, target, obstacles, backend.linked())
+        # The controller integrates over the time that really passed (a busy GCS ticks late).
+        step = min(max(t - t_prev, 1e-3), 0.2)
+        t_prev = t
+        cmds = controller.tick(t, step, hunters, target, obstacles, backend.linked())
         backend.command(cmds)
         offsets = strategy.vertex_offsets()
         vertices = np.array([target.position + offsets.get(s, np.full(3, np.nan)) for s in sysids])

@@ -57,7 +57,7 @@ class Processes:
         if not any(a.startswith("--zenoh") or a == "--arena" for a in extra):
             args.append("--no-world")
         if home is not None:
-            args += ["--home", f"{home[0]},{home[1]}"]
+            args.append(f"--home={home[0]},{home[1]}")
         for k, v in (params or {}).items():
             args += ["--param", f"{k}={v}"]
         return self.start(*args, *extra)

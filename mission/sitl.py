@@ -1,0 +1,238 @@
+"""SITL backend: real vehicle processes over MAVLink, the world over zenoh.
+
+The launcher hosts the zenoh router and starts the world and the vehicles
+(``--external``: only the world; the vehicles already run, e.g. PX4 SITL).
+The GCS side is the Fleet (MAVLink) and the Picture (zenoh), exactly as it
+would fly real vehicles. Simulation truth is read here, for the report
+only; the GCS never sees it.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import threading
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import zenoh
+
+from gcs.fleet import Fleet
+from gcs.hunt.strategy import HunterState
+from gcs.hunt.strategy import TargetState as HuntTarget
+from gcs.hunt_controller import AttitudeCommand, Command, PositionCommand
+from gcs.picture import Picture
+from mission.launcher import Launcher, LaunchError
+from mission.scenario import Scenario
+from protocol import keys
+from protocol.payloads import Obstacle, PayloadError, VehicleTruth, decode
+from protocol.px4 import FlightMode
+
+log = logging.getLogger(__name__)
+
+CONNECT_TIMEOUT_S = 30.0  # wall: processes start, sockets bind, first heartbeats
+
+
+class TruthRecorder:
+    """Latest simulation truth per vehicle (for metrics: downwash exposure, collisions)."""
+
+    def __init__(self, session: zenoh.Session, arena: str) -> None:
+        self._lock = threading.Lock()
+        self.latest: dict[int, VehicleTruth] = {}
+        self._sub = session.declare_subscriber(keys.truth_selector(arena), self._on)
+
+    def _on(self, sample: zenoh.Sample) -> None:
+        try:
+            truth = decode(sample.payload.to_bytes(), VehicleTruth)
+        except PayloadError:
+            return
+        with self._lock:
+            self.latest[truth.sysid] = truth
+
+    def snapshot(self) -> dict[int, VehicleTruth]:
+        with self._lock:
+            return dict(self.latest)
+
+    def close(self) -> None:
+        self._sub.undeclare()
+
+
+class SitlBackend:
+    def __init__(
+        self,
+        scenario: Scenario,
+        launcher: Launcher,
+        fleet: Fleet,
+        picture: Picture,
+        truth: TruthRecorder,
+    ) -> None:
+        self.scenario = scenario
+        self.launcher = launcher
+        self.fleet = fleet
+        self.picture = picture
+        self.truth_recorder = truth
+        self.k = scenario.speed_factor
+        self.sysids = tuple(scenario.sysids)
+        loop = asyncio.get_running_loop()
+        self._wall0 = loop.time()
+        self._next_tick = self._wall0
+        self._last: dict[int, HunterState] = {}
+
+    @classmethod
+    async def start(
+        cls,
+        scenario: Scenario,
+        out_dir: Path,
+        *,
+        external: bool = False,
+        connections: Sequence[str] = (),
+    ) -> SitlBackend:
+        launcher = Launcher(out_dir / "logs", scenario.arena.name, scenario.speed_factor)
+        fleet = None
+        try:
+            launcher.start_router()
+            launcher.start_world(_world_dict(scenario))
+            if not external:
+                for i, home in enumerate(scenario.vehicles.homes):
+                    launcher.start_vehicle(i, home, dict(scenario.vehicles.params))
+            if connections:
+                conns: dict | None = {i + 1: c for i, c in enumerate(connections)}
+                fleet = Fleet(conns, speed_factor=scenario.speed_factor, tlog_dir=out_dir / "tlogs")
+            else:
+                fleet = Fleet(
+                    count=scenario.vehicles.count,
+                    speed_factor=scenario.speed_factor,
+                    tlog_dir=out_dir / "tlogs",
+                )
+            await fleet.start()
+            await _wait_connected(fleet, launcher)
+            picture = Picture(
+                launcher.router, scenario.arena.name, speed_factor=scenario.speed_factor
+            )
+            truth = TruthRecorder(launcher.router, scenario.arena.name)
+            backend = cls(scenario, launcher, fleet, picture, truth)
+            await backend._wait_picture()
+            return backend
+        except BaseException:
+            if fleet is not None:
+                await fleet.close()
+            launcher.stop()
+            raise
+
+    async def _wait_picture(self, timeout: float = 10.0) -> None:
+        loop = asyncio.get_running_loop()
+        end = loop.time() + timeout
+        while self.picture.snapshot().target() is None:
+            self.launcher.check()
+            if loop.time() > end:
+                raise LaunchError("the world published no target within 10 s")
+            await asyncio.sleep(0.02)
+
+    # ---- time -----------------------------------------------------------------------------
+    def now(self) -> float:
+        return (asyncio.get_running_loop().time() - self._wall0) * self.k
+
+    async def advance(self, dt: float) -> None:
+        """Wait dt simulation seconds, on absolute deadlines (no drift)."""
+        loop = asyncio.get_running_loop()
+        self._next_tick = max(self._next_tick + dt / self.k, loop.time() - 0.5 / self.k)
+        await asyncio.sleep(max(self._next_tick - loop.time(), 0.0))
+
+    def check(self) -> None:
+        self.launcher.check()
+
+    # ---- the GCS's view --------------------------------------------------------------------
+    def hunters(self) -> list[HunterState]:
+        states = self.fleet.states
+        out = []
+        for sysid in self.sysids:
+            s = states[sysid]
+            if s.position is not None and s.velocity is not None and s.connected:
+                self._last[sysid] = HunterState(sysid, s.position, s.velocity, in_air=s.in_air)
+            if sysid not in self._last:
+                raise LaunchError(f"vehicle {sysid} has no position yet")
+            out.append(self._last[sysid])
+        return out
+
+    def linked(self) -> dict[int, bool]:
+        return {s: st.connected for s, st in self.fleet.states.items()}
+
+    def target(self) -> HuntTarget | None:
+        view = self.picture.snapshot().target()
+        if view is None or view.stale:
+            return None
+        return HuntTarget(np.array(view.estimate()), np.array(view.velocity))
+
+    def obstacles(self) -> tuple[Obstacle, ...]:
+        return tuple(o.estimate() for o in self.picture.snapshot().obstacles)
+
+    def modes(self) -> dict[int, str]:
+        return {
+            s: (st.mode.name.lower() if st.mode is not None else "")
+            for s, st in self.fleet.states.items()
+        }
+
+    def truth(self) -> dict[int, VehicleTruth]:
+        return self.truth_recorder.snapshot()
+
+    # ---- commands --------------------------------------------------------------------------
+    def command(self, commands: Mapping[int, Command]) -> None:
+        for sysid, cmd in commands.items():
+            v = self.fleet[sysid]
+            if isinstance(cmd, PositionCommand):
+                v.set_position_target(
+                    tuple(cmd.position), tuple(cmd.velocity), tuple(cmd.acceleration), cmd.yaw
+                )
+            elif isinstance(cmd, AttitudeCommand):
+                v.set_attitude_target(tuple(cmd.q_ned), cmd.thrust)
+
+    async def takeoff_all(self, altitude: float, timeout: float = 60.0) -> None:
+        async def one(v):
+            await v.arm()
+            await v.takeoff(altitude)
+            await v.wait_mode(FlightMode.TAKEOFF, timeout=timeout / self.k + 5)
+            await v.wait_mode(FlightMode.HOLD, timeout=timeout / self.k + 5)
+
+        await asyncio.gather(*(one(v) for v in self.fleet))
+
+    async def start_offboard_all(self) -> None:
+        await asyncio.gather(*(v.start_offboard() for v in self.fleet))
+
+    async def land_all(self, timeout: float = 60.0) -> None:
+        async def one(v):
+            v.stop_setpoints()
+            if v.state.armed:
+                await v.land()
+                await v.wait_armed(False, timeout=timeout / self.k + 5)
+
+        await asyncio.gather(*(one(v) for v in self.fleet))
+
+    async def close(self) -> None:
+        try:
+            self.picture.close()
+            self.truth_recorder.close()
+            await self.fleet.close()
+        finally:
+            self.launcher.stop()
+
+
+async def _wait_connected(fleet: Fleet, launcher: Launcher) -> None:
+    """Until every vehicle is ready, failing fast if a child dies (busy port, bad option)."""
+    waiter = asyncio.ensure_future(fleet.wait_connected(timeout=CONNECT_TIMEOUT_S))
+    try:
+        while not waiter.done():
+            launcher.check()
+            await asyncio.wait({waiter}, timeout=0.05)
+        waiter.result()
+    finally:
+        waiter.cancel()
+
+
+def _world_dict(scenario: Scenario) -> dict:
+    b = scenario.arena.bounds
+    return {
+        "bounds": {"lower": list(b.lower), "upper": list(b.upper)},
+        "target": dict(scenario.target),
+        "obstacles": [dict(o) for o in scenario.obstacles],
+    }
