@@ -12,6 +12,7 @@ from pathlib import Path
 
 PROG = "uav-hunt"
 DEMO_FIGURES = ("fig4", "fig5", "fig6", "fig7")
+ATTITUDE_MAX_K = 2.0
 
 
 def _fail(message: str) -> int:
@@ -144,6 +145,15 @@ def _run(args) -> int:
     except ScenarioError as e:
         return _fail(str(e))
     mode = "inprocess" if args.inprocess else "external" if args.external else "sitl"
+    control = args.control or scenario.control.mode
+    if control == "attitude" and mode != "inprocess" and scenario.speed_factor > ATTITUDE_MAX_K:
+        if args.speed is None:
+            scenario = scenario.with_overrides(speed_factor=ATTITUDE_MAX_K)
+            print(f"{PROG}: attitude control: speed factor {ATTITUDE_MAX_K:g} (the GCS's 50 Hz "
+                  "loop cannot keep up faster; give --speed to insist)", file=sys.stderr)
+        else:
+            print(f"{PROG}: warning: attitude control above --speed {ATTITUDE_MAX_K:g} "
+                  "may lag and lose the hunters", file=sys.stderr)
     if args.connect and mode != "external":
         return _fail("--connect goes with --external")
     out = args.out or Path("runs") / scenario.name

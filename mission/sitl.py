@@ -10,6 +10,7 @@ only; the GCS never sees it.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import logging
 import threading
 from collections.abc import Mapping, Sequence
@@ -18,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import zenoh
 
-from gcs.fleet import Fleet
+from gcs.fleet import Fleet, WaitTimeout
 from gcs.hunt.strategy import HunterState
 from gcs.hunt.strategy import TargetState as HuntTarget
 from gcs.hunt_controller import AttitudeCommand, Command, PositionCommand
@@ -74,9 +75,10 @@ class SitlBackend:
         self.truth_recorder = truth
         self.k = scenario.speed_factor
         self.sysids = tuple(scenario.sysids)
-        loop = asyncio.get_running_loop()
-        self._wall0 = loop.time()
-        self._next_tick = self._wall0
+        self._next_wall = asyncio.get_running_loop().time()
+        self._now = 0.0
+        self._offsets: dict[int, float] = {}
+        self._linked: dict[int, bool] = {}
         self._last: dict[int, HunterState] = {}
 
     @classmethod
@@ -130,14 +132,51 @@ class SitlBackend:
             await asyncio.sleep(0.02)
 
     # ---- time -----------------------------------------------------------------------------
+    # The hunt runs on the vehicles' clock, not the GCS's wall clock: simulation time is the
+    # slowest linked vehicle's time since boot (from its telemetry), each vehicle aligned once
+    # when first seen and again when its link comes back. A vehicle process that the machine
+    # starves for a moment then holds the GCS back instead of seeing its setpoints race ahead.
     def now(self) -> float:
-        return (asyncio.get_running_loop().time() - self._wall0) * self.k
+        t = self._vehicle_clock()
+        if t is not None:
+            self._now = max(self._now, t)
+        return self._now
+
+    def _vehicle_clock(self) -> float | None:
+        times = []
+        for sysid, st in self.fleet.states.items():
+            linked = st.connected and st.vehicle_time_s is not None
+            if linked and (sysid not in self._offsets or not self._linked.get(sysid, False)):
+                self._offsets[sysid] = st.vehicle_time_s - self._now  # (re)align
+            self._linked[sysid] = linked
+            if linked:
+                times.append(st.vehicle_time_s - self._offsets[sysid])
+        return min(times) if times else None
+
+    def _slowest(self):
+        best, best_t = None, None
+        for sysid, st in self.fleet.states.items():
+            if self._linked.get(sysid) and st.vehicle_time_s is not None:
+                t = st.vehicle_time_s - self._offsets[sysid]
+                if best_t is None or t < best_t:
+                    best, best_t = self.fleet[sysid], t
+        return best
 
     async def advance(self, dt: float) -> None:
-        """Wait dt simulation seconds, on absolute deadlines (no drift)."""
+        """Let dt simulation seconds pass on the vehicles' clock."""
         loop = asyncio.get_running_loop()
-        self._next_tick = max(self._next_tick + dt / self.k, loop.time() - 0.5 / self.k)
-        await asyncio.sleep(max(self._next_tick - loop.time(), 0.0))
+        target = self._now + dt
+        self._next_wall = max(self._next_wall + dt / self.k, loop.time())
+        await asyncio.sleep(max(self._next_wall - loop.time(), 0.0))
+        give_up = loop.time() + 2.0  # wall: every vehicle silent means the link checks act
+        while self.now() < target - 1e-6 and loop.time() < give_up:
+            slowest = self._slowest()
+            if slowest is None:
+                await asyncio.sleep(dt / self.k)
+                continue
+            with contextlib.suppress(WaitTimeout):
+                await slowest.next_state(timeout=max(dt, 0.05))
+        self._next_wall = max(self._next_wall, loop.time() - dt / self.k)
 
     def check(self) -> None:
         self.launcher.check()
