@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gcs.hunt.strategy import Strategy
 from gcs.hunt_controller import ControlMode, HuntController, PositionCommand, hunt_obstacles
 from mission.recording import Recording
 from mission.scenario import Scenario
@@ -74,7 +75,9 @@ async def fly_hunt(
     *,
     control: ControlMode | None = None,
     on_progress: Callable[[Progress], None] | None = None,
+    strategy: Strategy | None = None,
 ) -> FlightResult:
+    """Fly the scenario on the backend; ``strategy`` defaults to the scenario's."""
     wall0 = time.monotonic()
     control = control or scenario.control.mode  # type: ignore[assignment]
     rec = Recording.from_scenario(scenario, capacity=4096)
@@ -129,7 +132,7 @@ async def fly_hunt(
     await backend.advance(dt)  # the hunt's first frame comes one tick after the last approach one
 
     # 3. hunt
-    strategy = make_strategy(scenario)
+    strategy = strategy if strategy is not None else make_strategy(scenario)
     controller = HuntController(strategy, control)
     controller.reset()
     dt = 1.0 / (POSITION_RATE_HZ if control == "position" else ATTITUDE_RATE_HZ)
