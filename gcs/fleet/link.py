@@ -1,0 +1,152 @@
+"""One vehicle's UDP MAVLink link on the fleet's event loop.
+
+An asyncio datagram endpoint per vehicle; pymavlink MAVLink objects encode and
+parse (robust parsing, the parser buffer reset per datagram so a bad datagram
+never corrupts the next). Only frames from the expected system id are passed
+on: with PX4's port layout one socket can receive other vehicles' traffic.
+Every frame passed on or sent is appended to the link's tlog, if any.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+from collections import Counter
+from collections.abc import Callable
+
+from protocol.mavlink import mavlink
+
+from .connection import ConnectionSpec
+from .errors import EndpointError
+from .tlog import TlogWriter
+
+log = logging.getLogger(__name__)
+M = mavlink
+Address = tuple[str, int]
+
+
+class MavlinkLink(asyncio.DatagramProtocol):
+    def __init__(
+        self,
+        spec: ConnectionSpec,
+        sysid: int,
+        on_message: Callable[[M.MAVLink_message], None],
+        *,
+        gcs_sysid: int,
+        gcs_compid: int,
+        tlog: TlogWriter | None = None,
+    ) -> None:
+        self.spec = spec
+        self.sysid = sysid
+        self.on_message = on_message
+        self.tlog = tlog
+        self.stats: Counter[str] = Counter()
+        self._mav = M.MAVLink(None, srcSystem=gcs_sysid, srcComponent=gcs_compid)
+        self._mav.robust_parsing = True
+        self._transport: asyncio.DatagramTransport | None = None
+        self._closed: asyncio.Future[None] | None = None
+        # udpin learns the vehicle's address from its frames; udpout knows it.
+        self.remote: Address | None = (spec.host, spec.port) if spec.mode == "udpout" else None
+
+    # -- lifecycle --
+    async def open(self) -> None:
+        loop = asyncio.get_running_loop()
+        addr = (self.spec.host, self.spec.port)
+        try:
+            if self.spec.mode == "udpin":
+                await loop.create_datagram_endpoint(lambda: self, local_addr=addr)
+            else:
+                await loop.create_datagram_endpoint(lambda: self, remote_addr=addr)
+        except OSError as e:
+            verb = "listen on" if self.spec.mode == "udpin" else "send to"
+            raise EndpointError(
+                f"vehicle {self.sysid}: cannot {verb} UDP {addr[0]}:{addr[1]} ({self.spec}): "
+                f"{e.strerror or e}"
+            ) from e
+        log.debug("vehicle %d: %s open", self.sysid, self.spec)
+
+    def close(self) -> None:
+        """Start closing; the socket is released once wait_closed() returns."""
+        if self._transport is not None:
+            self._transport.close()
+            self._transport = None
+
+    async def wait_closed(self) -> None:
+        if self._closed is not None:
+            await self._closed
+
+    @property
+    def is_open(self) -> bool:
+        return self._transport is not None
+
+    # -- asyncio protocol --
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        self._transport = transport  # type: ignore[assignment]
+        self._closed = asyncio.get_running_loop().create_future()
+
+    def connection_lost(self, exc: Exception | None) -> None:
+        self._transport = None
+        if self._closed is not None and not self._closed.done():
+            self._closed.set_result(None)
+
+    def error_received(self, exc: Exception) -> None:
+        # ICMP port unreachable from an earlier send (vehicle not up yet): UDP drops it.
+        self.stats["tx_error"] += 1
+        log.debug("vehicle %d: %s: %s", self.sysid, self.spec, exc)
+
+    def datagram_received(self, data: bytes, addr: Address) -> None:
+        for msg in self._parse(data):
+            if msg.get_srcSystem() != self.sysid:
+                self.stats["foreign"] += 1
+                continue
+            self.stats["rx"] += 1
+            if self.spec.mode == "udpin":
+                self.remote = addr
+            if self.tlog is not None:
+                self.tlog.write(msg.get_msgbuf())
+            try:
+                self.on_message(msg)
+            except Exception:  # one bad message must not take the link down
+                self.stats["handler_error"] += 1
+                log.exception("vehicle %d: error handling %s", self.sysid, msg.get_type())
+
+    def _parse(self, data: bytes) -> list[M.MAVLink_message]:
+        p = self._mav
+        try:
+            msgs = p.parse_buffer(data) or []
+        except Exception:  # pymavlink raises on some malformed frames despite robust parsing
+            msgs = []
+            self.stats["bad_frame"] += 1
+        # A datagram holds whole frames: never carry a partial frame into the next one.
+        if len(p.buf) > p.buf_index:
+            self.stats["truncated"] += 1
+        p.buf = bytearray()
+        p.buf_index = 0
+        p.expected_length = M.HEADER_LEN_V1 + 2
+        p.have_prefix_error = False
+        good = []
+        for m in msgs:
+            t = m.get_type()
+            if t == "BAD_DATA" or t.startswith("UNKNOWN"):
+                self.stats["bad_frame"] += 1
+            else:
+                good.append(m)
+        return good
+
+    # -- sending --
+    def send(self, msg: M.MAVLink_message) -> bool:
+        """Encode and send one message; False if there is nowhere (yet) to send it."""
+        if self._transport is None or self.remote is None:
+            self.stats["tx_dropped"] += 1
+            return False
+        mav = self._mav
+        buf = msg.pack(mav)
+        mav.seq = (mav.seq + 1) % 256
+        if self.spec.mode == "udpout":
+            self._transport.sendto(buf)
+        else:
+            self._transport.sendto(buf, self.remote)
+        self.stats["tx"] += 1
+        if self.tlog is not None:
+            self.tlog.write(buf)
+        return True
