@@ -69,6 +69,143 @@ class CaptureMonitor:
         return False
 
 
+class HuntMission:
+    """The hunt in its phases, for scripts: take off, fly to the starts, hunt, land.
+
+    ``fly_hunt`` runs them in order; a script may call them itself (see mission.api).
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        backend,
+        *,
+        control: ControlMode | None = None,
+        on_progress: Callable[[Progress], None] | None = None,
+        strategy: Strategy | None = None,
+    ) -> None:
+        self.scenario = scenario
+        self.backend = backend
+        self.control: ControlMode = control or scenario.control.mode  # type: ignore[assignment]
+        self.on_progress = on_progress
+        self.strategy = strategy if strategy is not None else make_strategy(scenario)
+        self.recording = Recording.from_scenario(scenario, capacity=4096)
+        self.sysids = list(scenario.sysids)
+        self.starts = np.asarray(scenario.vehicles.starts, dtype=float)
+        self.monitor = CaptureMonitor(scenario.capture.radius, scenario.capture.hold_s)
+        self.hunt_start: float | None = None
+        self._wall0 = time.monotonic()
+
+    def _snapshot(self):
+        hunters = self.backend.hunters()
+        p = np.array([h.position for h in hunters])
+        v = np.array([h.velocity for h in hunters])
+        return hunters, p, v
+
+    def _modes(self) -> list[str]:
+        m = self.backend.modes()
+        return [m.get(s, "") for s in self.sysids]
+
+    def _progress(self, phase: str, t: float, errors: np.ndarray) -> None:
+        if self.on_progress:
+            self.on_progress(Progress(phase, t, errors))
+
+    async def takeoff(self, altitude: float = TAKEOFF_ALTITUDE_M) -> None:
+        """Arm every vehicle and take off to ``altitude`` (m above home)."""
+        log.info("phase takeoff: %d vehicles to %.1f m", len(self.sysids), altitude)
+        await self.backend.takeoff_all(altitude)
+
+    async def fly_to_starts(self, timeout_s: float = APPROACH_TIMEOUT_S) -> None:
+        """Offboard position flight to the scenario's start points (not counted)."""
+        backend, rec, starts = self.backend, self.recording, self.starts
+        cmds = {
+            s: PositionCommand(starts[i], np.zeros(3), np.zeros(3), None)
+            for i, s in enumerate(self.sysids)
+        }
+        t_phase = backend.now()
+        offboard = False
+        dt = 1.0 / POSITION_RATE_HZ
+        while True:
+            backend.check()
+            backend.command(cmds)
+            t = backend.now()
+            _, p, v = self._snapshot()
+            rec.append(t, "approach", p, v, starts, self._modes(), _target_position(backend))
+            err = np.linalg.norm(p - starts, axis=1)
+            self._progress("approach", t - t_phase, err)
+            if not offboard and t - t_phase >= OFFBOARD_WARMUP_S:
+                await backend.start_offboard_all()
+                offboard = True
+            speed = np.linalg.norm(v, axis=1)
+            if offboard and np.all(err < START_TOLERANCE_M) and np.all(speed < START_SPEED_MPS):
+                break
+            if t - t_phase > timeout_s:
+                raise TimeoutError(
+                    f"hunters did not reach their start points within {timeout_s:.0f} s "
+                    f"(errors {np.round(err, 2).tolist()} m)"
+                )
+            await backend.advance(dt)
+        await backend.advance(dt)  # the next frame comes one tick after the last one
+
+    async def hunt(self) -> bool:
+        """Hunt until capture + hold (static target) or the time limit; True if captured."""
+        scenario, backend, rec = self.scenario, self.backend, self.recording
+        controller = HuntController(self.strategy, self.control)
+        controller.reset()
+        dt = 1.0 / (POSITION_RATE_HZ if self.control == "position" else ATTITUDE_RATE_HZ)
+        monitor = self.monitor
+        t0 = self.hunt_start = backend.now()
+        t_prev = t0 - dt
+        rec.mark_hunt_start(t0)
+        log.info("phase hunt: strategy %s, control %s", scenario.strategy.name, self.control)
+        while True:
+            backend.check()
+            t = backend.now()
+            hunters, p, v = self._snapshot()
+            target = backend.target()
+            if target is None:
+                log.warning("no fresh target in the picture: hunters hold")
+                if t - t0 >= scenario.time_limit_s:
+                    break
+                await backend.advance(dt)
+                continue
+            obstacles = hunt_obstacles(backend.obstacles())
+            # The controller integrates over the time that really passed (a busy GCS is late).
+            step = min(max(t - t_prev, 1e-3), 0.2)
+            t_prev = t
+            cmds = controller.tick(t, step, hunters, target, obstacles, backend.linked())
+            backend.command(cmds)
+            offsets = self.strategy.vertex_offsets()
+            nan3 = np.full(3, np.nan)
+            vertices = np.array([target.position + offsets.get(s, nan3) for s in self.sysids])
+            rec.append(t, "hunt", p, v, vertices, self._modes(), target.position)
+            err = np.linalg.norm(p - vertices, axis=1)
+            if monitor.captured_at is None and monitor.update(t, err):
+                rec.add_event(t, "captured")
+                log.info("captured at %.2f s", t - t0)
+            self._progress("hunt", t - t0, err)
+            if monitor.captured_at is not None and not scenario.target_moves:
+                break
+            if t - t0 >= scenario.time_limit_s:
+                break
+            await backend.advance(dt)
+        rec.mark_hunt_end(backend.now())
+        return monitor.captured_at is not None
+
+    async def land(self) -> None:
+        log.info("phase land")
+        await self.backend.land_all()
+
+    def result(self) -> FlightResult:
+        captured = self.monitor.captured_at is not None
+        return FlightResult(
+            recording=self.recording,
+            captured=captured,
+            capture_time_s=(self.monitor.captured_at - self.hunt_start) if captured else None,
+            wall_time_s=time.monotonic() - self._wall0,
+        )
+
+
 async def fly_hunt(
     scenario: Scenario,
     backend,
@@ -77,114 +214,15 @@ async def fly_hunt(
     on_progress: Callable[[Progress], None] | None = None,
     strategy: Strategy | None = None,
 ) -> FlightResult:
-    """Fly the scenario on the backend; ``strategy`` defaults to the scenario's."""
-    wall0 = time.monotonic()
-    control = control or scenario.control.mode  # type: ignore[assignment]
-    rec = Recording.from_scenario(scenario, capacity=4096)
-    starts = np.asarray(scenario.vehicles.starts, dtype=float)
-    sysids = list(scenario.sysids)
-
-    def snapshot():
-        hunters = backend.hunters()
-        p = np.array([h.position for h in hunters])
-        v = np.array([h.velocity for h in hunters])
-        return hunters, p, v
-
-    def modes() -> list[str]:
-        m = backend.modes()
-        return [m.get(s, "") for s in sysids]
-
-    # 1. take off
-    log.info("phase takeoff: %d vehicles to %.1f m", len(sysids), TAKEOFF_ALTITUDE_M)
-    await backend.takeoff_all(TAKEOFF_ALTITUDE_M)
-
-    # 2. fly to the start points (offboard position), not counted in the metrics
-    start_cmds = {
-        s: PositionCommand(starts[i], np.zeros(3), np.zeros(3), None) for i, s in enumerate(sysids)
-    }
-    t_phase = backend.now()
-    offboard = False
-    dt = 1.0 / POSITION_RATE_HZ
-    while True:
-        backend.check()
-        backend.command(start_cmds)
-        t = backend.now()
-        _, p, v = snapshot()
-        rec.append(t, "approach", p, v, starts, modes(), _target_position(backend))
-        err = np.linalg.norm(p - starts, axis=1)
-        if on_progress:
-            on_progress(Progress("approach", t - t_phase, err))
-        if not offboard and t - t_phase >= OFFBOARD_WARMUP_S:
-            await backend.start_offboard_all()
-            offboard = True
-        if (
-            offboard
-            and np.all(err < START_TOLERANCE_M)
-            and np.all(np.linalg.norm(v, axis=1) < START_SPEED_MPS)
-        ):
-            break
-        if t - t_phase > APPROACH_TIMEOUT_S:
-            raise TimeoutError(
-                f"hunters did not reach their start points within {APPROACH_TIMEOUT_S:.0f} s "
-                f"(errors {np.round(err, 2).tolist()} m)"
-            )
-        await backend.advance(dt)
-    await backend.advance(dt)  # the hunt's first frame comes one tick after the last approach one
-
-    # 3. hunt
-    strategy = strategy if strategy is not None else make_strategy(scenario)
-    controller = HuntController(strategy, control)
-    controller.reset()
-    dt = 1.0 / (POSITION_RATE_HZ if control == "position" else ATTITUDE_RATE_HZ)
-    monitor = CaptureMonitor(scenario.capture.radius, scenario.capture.hold_s)
-    t0 = backend.now()
-    t_prev = t0 - dt
-    rec.mark_hunt_start(t0)
-    log.info("phase hunt: strategy %s, control %s", scenario.strategy.name, control)
-    while True:
-        backend.check()
-        t = backend.now()
-        hunters, p, v = snapshot()
-        target = backend.target()
-        if target is None:
-            log.warning("no fresh target in the picture: hunters hold")
-            await backend.advance(dt)
-            if t - t0 > scenario.time_limit_s:
-                break
-            continue
-        obstacles = hunt_obstacles(backend.obstacles())
-        # The controller integrates over the time that really passed (a busy GCS ticks late).
-        step = min(max(t - t_prev, 1e-3), 0.2)
-        t_prev = t
-        cmds = controller.tick(t, step, hunters, target, obstacles, backend.linked())
-        backend.command(cmds)
-        offsets = strategy.vertex_offsets()
-        vertices = np.array([target.position + offsets.get(s, np.full(3, np.nan)) for s in sysids])
-        rec.append(t, "hunt", p, v, vertices, modes(), target.position)
-        err = np.linalg.norm(p - vertices, axis=1)
-        newly = monitor.captured_at is None and monitor.update(t, err)
-        if newly:
-            rec.add_event(t, "captured")
-            log.info("captured at %.2f s", t - t0)
-        if on_progress:
-            on_progress(Progress("hunt", t - t0, err))
-        if monitor.captured_at is not None and not scenario.target_moves:
-            break
-        if t - t0 >= scenario.time_limit_s:
-            break
-        await backend.advance(dt)
-    rec.mark_hunt_end(backend.now())
-
-    # 4. land
-    log.info("phase land")
-    await backend.land_all()
-    captured = monitor.captured_at is not None
-    return FlightResult(
-        recording=rec,
-        captured=captured,
-        capture_time_s=(monitor.captured_at - t0) if captured else None,
-        wall_time_s=time.monotonic() - wall0,
+    """Fly the whole scenario on the backend; ``strategy`` defaults to the scenario's."""
+    mission = HuntMission(
+        scenario, backend, control=control, on_progress=on_progress, strategy=strategy
     )
+    await mission.takeoff()
+    await mission.fly_to_starts()
+    await mission.hunt()
+    await mission.land()
+    return mission.result()
 
 
 def _target_position(backend) -> np.ndarray | None:

@@ -66,24 +66,36 @@ class ProgressLine:
             self.stream.flush()
 
 
-async def _fly(
-    scenario: Scenario, options: RunOptions, on_progress: Callable[[Progress], None] | None
-) -> tuple[FlightResult, dict]:
+async def open_backend(scenario: Scenario, options: RunOptions):
+    """The backend the options ask for, started (close it with ``await backend.close()``)."""
     if options.mode == "inprocess":
         from mission.inprocess import InProcessBackend
 
-        backend = InProcessBackend(
+        return InProcessBackend(
             scenario.world_description(), scenario.vehicles.homes, scenario.vehicles.params
         )
-    else:
-        from mission.sitl import SitlBackend
+    from mission.sitl import SitlBackend
 
-        backend = await SitlBackend.start(
-            scenario,
-            options.out_dir,
-            external=options.mode == "external",
-            connections=options.external_connections,
-        )
+    return await SitlBackend.start(
+        scenario,
+        options.out_dir,
+        external=options.mode == "external",
+        connections=options.external_connections,
+    )
+
+
+def truth_summary(backend) -> dict[int, tuple[float, bool, int]]:
+    """Per vehicle (downwash exposure s, collided, collisions), from simulation truth."""
+    return {
+        s: (t.downwash_exposure_s, t.collided or t.collisions > 0, t.collisions)
+        for s, t in backend.truth().items()
+    }
+
+
+async def _fly(
+    scenario: Scenario, options: RunOptions, on_progress: Callable[[Progress], None] | None
+) -> tuple[FlightResult, dict]:
+    backend = await open_backend(scenario, options)
     try:
         result = await fly_hunt(
             scenario,
@@ -91,13 +103,25 @@ async def _fly(
             control=options.control,  # type: ignore[arg-type]
             on_progress=on_progress,
         )
-        truth = {
-            s: (t.downwash_exposure_s, t.collided or t.collisions > 0, t.collisions)
-            for s, t in backend.truth().items()
-        }
+        truth = truth_summary(backend)
     finally:
         await backend.close()
     return result, truth
+
+
+def write_outputs(
+    scenario: Scenario, result: FlightResult, truth: dict, options: RunOptions, control: str
+) -> dict[str, Any]:
+    """report.json, trajectories.csv and the plots into the output folder; the report."""
+    options.out_dir.mkdir(parents=True, exist_ok=True)
+    report = build_report(scenario, result.recording, wall_time_s=result.wall_time_s, truth=truth)
+    report["control"] = control
+    report["mode"] = options.mode
+    write_report_json(report, options.out_dir / "report.json")
+    write_trajectories_csv(result.recording, options.out_dir / "trajectories.csv")
+    if options.plots:
+        plot_all(result.recording, scenario, report, options.out_dir)
+    return report
 
 
 def execute_run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
@@ -109,12 +133,4 @@ def execute_run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
     finally:
         if line is not None:
             line.done()
-    control = options.control or scenario.control.mode
-    report = build_report(scenario, result.recording, wall_time_s=result.wall_time_s, truth=truth)
-    report["control"] = control
-    report["mode"] = options.mode
-    write_report_json(report, options.out_dir / "report.json")
-    write_trajectories_csv(result.recording, options.out_dir / "trajectories.csv")
-    if options.plots:
-        plot_all(result.recording, scenario, report, options.out_dir)
-    return report
+    return write_outputs(scenario, result, truth, options, options.control or scenario.control.mode)
