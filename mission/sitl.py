@@ -230,8 +230,9 @@ class SitlBackend:
         async def one(v):
             await v.arm()
             await v.takeoff(altitude)
-            await v.wait_mode(FlightMode.TAKEOFF, timeout=timeout / self.k + 5)
-            await v.wait_mode(FlightMode.HOLD, timeout=timeout / self.k + 5)
+            # Takeoff -> Hold can pass between two 1 Hz heartbeats: wait for air, then Hold.
+            await v.wait_in_air(True, timeout=timeout)
+            await v.wait_mode(FlightMode.HOLD, timeout=timeout)
 
         await asyncio.gather(*(one(v) for v in self.fleet))
 
@@ -243,7 +244,7 @@ class SitlBackend:
             v.stop_setpoints()
             if v.state.armed:
                 await v.land()
-                await v.wait_armed(False, timeout=timeout / self.k + 5)
+                await v.wait_armed(False, timeout=timeout)
 
         await asyncio.gather(*(one(v) for v in self.fleet))
 

@@ -10,13 +10,11 @@ from __future__ import annotations
 import logging
 import math
 import socket
-import struct
 from collections import Counter
 from dataclasses import dataclass, field
 
 from protocol.geodesy import GeoOrigin
 from protocol.mavlink import mavlink
-from protocol.px4 import FlightMode
 
 from . import commander as cmdr
 from .control import AttitudeSetpoint, RatesSetpoint, TrajectorySetpoint
@@ -42,6 +40,11 @@ _MAX_ACC = 50.0
 _MAX_RATE = 20.0
 
 
+_RELATIVE_ALT_FRAMES = (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
+_AMSL_FRAMES = (M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_INT)
+_POSITION_COMMANDS = (M.MAV_CMD_DO_REPOSITION, M.MAV_CMD_NAV_TAKEOFF)
+
+
 class Rejected(ValueError):
     """An input that is well formed MAVLink but must not be applied."""
 
@@ -65,8 +68,10 @@ class Link:
         self._parser.robust_parsing = True
 
     def send(self, msg: M.MAVLink_message) -> None:
+        buf = msg.pack(self.mav)
+        self.mav.seq = (self.mav.seq + 1) % 256  # pack() alone leaves the sequence at 0
         try:
-            self.sock.sendto(msg.pack(self.mav), self.remote)
+            self.sock.sendto(buf, self.remote)
             self.stats["tx"] += 1
         except OSError:
             # Nobody listening yet (ICMP port unreachable) or buffer full: UDP drops.
@@ -83,6 +88,8 @@ class Link:
         p.buf = bytearray()
         p.buf_index = 0
         p.expected_length = M.HEADER_LEN_V1 + 2
+        if not msgs and data:
+            self.stats["bad_frame"] += 1  # e.g. a truncated frame: pymavlink reports nothing
         good = []
         for m in msgs:
             t = m.get_type()
@@ -292,7 +299,12 @@ class MessageHandler:
     def on_command_int(self, link: Link, m) -> None:
         lat = m.x / 1e7 if m.x != 0x7FFFFFFF else NAN
         lon = m.y / 1e7 if m.y != 0x7FFFFFFF else NAN
-        params = (m.param1, m.param2, m.param3, m.param4, lat, lon, m.z)
+        z = m.z
+        if m.frame in _RELATIVE_ALT_FRAMES and math.isfinite(z):
+            z += self.origin.alt_m - self.v.commander.home[2]  # above home -> AMSL
+        elif m.frame not in _AMSL_FRAMES and m.command in _POSITION_COMMANDS:
+            raise Rejected(f"COMMAND_INT frame {m.frame} not supported for {m.command}")
+        params = (m.param1, m.param2, m.param3, m.param4, lat, lon, z)
         self._command(link, m, m.command, params)
 
     def _command(self, link: Link, m, command: int, p: tuple) -> None:
@@ -325,7 +337,7 @@ class MessageHandler:
                 return cmdr.DENIED, None
             return c.set_mode(int(p[1]), int(p[2]), s, now), None
         if command == M.MAV_CMD_DO_REPOSITION:
-            return c.reposition(s, now, self._reposition_target(p), _deg_or_nan(p[3])), None
+            return c.reposition(s, now, self._reposition_target(p), p[3]), None  # yaw rad, as PX4
         if command == M.MAV_CMD_DO_FLIGHTTERMINATION:
             return (c.terminate() if p[0] > 0.5 else cmdr.ACCEPTED), None
         if command == M.MAV_CMD_DO_CHANGE_SPEED:
@@ -406,12 +418,4 @@ def _rotate_yaw(v: tuple, psi: float) -> tuple:
     return (c * v[0] - s * v[1], s * v[0] + c * v[1], v[2])
 
 
-def _deg_or_nan(v: float) -> float:
-    return math.radians(v) if math.isfinite(v) else NAN
-
-
-def unpack_float_as_int(f: float) -> int:
-    return struct.unpack("<i", struct.pack("<f", f))[0]
-
-
-__all__ = ["Link", "MessageHandler", "Rejected", "FlightMode"]
+__all__ = ["Link", "MessageHandler", "Rejected"]

@@ -345,3 +345,44 @@ def test_bad_option_is_a_clear_error_with_exit_code_2(args, needle):
     assert r.returncode == 2
     assert needle in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_sequence_numbers_count_up_per_link(processes, client):
+    processes.vehicle(0, speed=SPEED)
+    c = client(0)
+    c.wait("HEARTBEAT", 10)
+    c.drain()
+    seqs = [c.recv(2.0).get_seq() for _ in range(300)]
+    steps = {(b - a) % 256 for a, b in zip(seqs, seqs[1:], strict=False)}
+    assert steps == {1}, f"sequence steps seen: {sorted(steps)}"
+
+
+def test_reposition_command_int_relative_altitude(processes, client):
+    processes.vehicle(0, speed=SPEED)
+    c = client(0)
+    takeoff(c, 3.0)
+    origin = GeoOrigin(*DEFAULT_ORIGIN)
+    lat, lon = origin.reproject(4.0, -2.0)  # 4 m north, 2 m west of home
+    msg = M.MAVLink_command_int_message(
+        1,
+        1,
+        M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        M.MAV_CMD_DO_REPOSITION,
+        0,
+        0,
+        -1,
+        0,
+        0,
+        math.pi / 2,
+        int(round(lat * 1e7)),
+        int(round(lon * 1e7)),
+        6.0,
+    )  # 6 m above home, yaw E
+    c.send(msg)
+    ack = c.wait("COMMAND_ACK", 5, lambda a: a.command == M.MAV_CMD_DO_REPOSITION)
+    assert ack.result == M.MAV_RESULT_ACCEPTED
+    sim_wait(c, 10.0)
+    lp = c.wait("LOCAL_POSITION_NED", 5)
+    assert math.dist((lp.x, lp.y, lp.z), (4.0, -2.0, -6.0)) < 0.2
+    att = c.wait("ATTITUDE", 5)
+    assert att.yaw == pytest.approx(math.pi / 2, abs=0.05)  # param4 in radians, as PX4
