@@ -25,7 +25,7 @@ from gcs.hunt.cascade_pi import (
     ThrustLimits,
     position_control,
 )
-from gcs.hunt.obstacles import Box, Cylinder, Obstacle, Sphere
+from gcs.hunt.obstacles import Obstacle, from_payload
 from gcs.hunt.strategy import HunterState, Setpoint, Strategy, TargetState
 from protocol.payloads import Obstacle as ObstaclePayload
 
@@ -55,16 +55,7 @@ Command = PositionCommand | AttitudeCommand
 
 def hunt_obstacles(obstacles: Sequence[ObstaclePayload]) -> tuple[Obstacle, ...]:
     """The planner's geometry of the obstacles the picture holds."""
-    out: list[Obstacle] = []
-    for o in obstacles:
-        x, y, z = o.centre
-        if o.kind == "cylinder":
-            out.append(Cylinder(center=(x, y), radius=o.radius, base=z, height=o.height))
-        elif o.kind == "sphere":
-            out.append(Sphere(center=(x, y, z), radius=o.radius))
-        else:
-            out.append(Box(center=(x, y, z), half_sizes=tuple(o.half_extents)))
-    return tuple(out)
+    return tuple(from_payload(o) for o in obstacles)
 
 
 class HuntController:

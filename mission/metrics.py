@@ -46,8 +46,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from gcs.hunt.allocation import assign_vertices
-from gcs.hunt.obstacles import Cylinder, shortest_path_around_cylinders, signed_distance
-from mission.recording import Recording, hunt_obstacle
+from gcs.hunt.obstacles import (
+    Cylinder,
+    from_payload,
+    shortest_path_around_cylinders,
+    signed_distance,
+)
+from mission.recording import Recording
 from mission.world import obstacle_at
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -151,7 +156,7 @@ def _lower_bound(
     ignored = 0
     for o in recording.obstacles_at(t0):
         if o.kind == "cylinder" and not o.is_moving:
-            cylinders.append(hunt_obstacle(o))  # type: ignore[arg-type]
+            cylinders.append(from_payload(o))  # type: ignore[arg-type]
         else:
             ignored += 1
     total = 0.0
@@ -186,9 +191,9 @@ def _clearance(recording: Recording, idx: np.ndarray, positions: np.ndarray) -> 
             c0 = np.asarray(o.centre)
             centres = np.array([obstacle_at(o, float(t), recording.bounds).centre for t in times])
             shifted = positions - (centres - c0)[:, None, :]
-            d = signed_distance(hunt_obstacle(o), shifted)
+            d = signed_distance(from_payload(o), shifted)
         else:
-            d = signed_distance(hunt_obstacle(o), positions)
+            d = signed_distance(from_payload(o), positions)
         m = np.nanmin(d) if np.any(np.isfinite(d)) else np.inf
         best = min(best, float(m))
     return best if np.isfinite(best) else None

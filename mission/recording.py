@@ -11,7 +11,7 @@ Obstacles are stored as :class:`protocol.payloads.Obstacle` (the wire/world type
 an id, a velocity and the time its centre refers to), as described at ``t = 0`` by the world,
 plus the arena ``bounds`` that moving obstacles bounce in; :meth:`Recording.obstacles_at`
 gives them at any time with :func:`mission.world.obstacle_at` (exactly what the world process
-publishes). :func:`hunt_obstacle` converts one to the :mod:`gcs.hunt.obstacles` geometry
+publishes). :func:`gcs.hunt.obstacles.from_payload` converts one to the planner geometry
 (signed distances, shortest paths).
 
 The hunt window: ``hunt_start_t`` is the time set by :meth:`mark_hunt_start`, else the first
@@ -32,7 +32,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from gcs.hunt import obstacles as geometry
 from mission.world import Bounds, obstacle_at
 from protocol.payloads import Obstacle
 
@@ -55,18 +54,6 @@ CSV_COLUMNS = (
     "mode",
     "phase",
 )
-
-
-def hunt_obstacle(obstacle: Obstacle) -> geometry.Obstacle:
-    """The gcs.hunt geometry of a protocol obstacle (at the time it describes)."""
-    x, y, z = obstacle.centre
-    if obstacle.kind == "cylinder":
-        return geometry.Cylinder(
-            center=(x, y), radius=obstacle.radius, base=z, height=obstacle.height
-        )
-    if obstacle.kind == "sphere":
-        return geometry.Sphere(center=(x, y, z), radius=obstacle.radius)
-    return geometry.Box(center=(x, y, z), half_sizes=tuple(obstacle.half_extents))
 
 
 @dataclass(frozen=True)

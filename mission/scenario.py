@@ -80,8 +80,7 @@ from typing import Any
 import numpy as np
 
 from gcs.hunt.formation import PLATONIC_SIZES, SHAPES, Formation, resolve_shape
-from gcs.hunt.obstacles import signed_distance
-from mission.recording import hunt_obstacle
+from gcs.hunt.obstacles import from_payload, signed_distance
 from mission.world import Bounds, WorldDescription, WorldError
 from protocol.keys import InvalidName, validate_chunk
 from protocol.payloads import Vec3
@@ -566,7 +565,7 @@ def scenario_from_dict(d: Mapping[str, Any], source: str = "<scenario>") -> Scen
     _check_separation(r, np.asarray(homes, dtype=float).reshape(-1, 2), "homes", minimum)
     _check_separation(r, np.asarray(starts, dtype=float).reshape(-1, 3), "starts", minimum)
     for obstacle in world.obstacles:
-        shape = hunt_obstacle(obstacle)
+        shape = from_payload(obstacle)
         for name_, pts in (("homes", [(*h, 0.0) for h in homes]), ("starts", starts)):
             sd = signed_distance(shape, np.asarray(pts, dtype=float))
             inside = np.flatnonzero(sd < VEHICLE_RADIUS_M)

@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from protocol.payloads import Obstacle as ObstaclePayload
+
 
 @dataclass(frozen=True)
 class Cylinder:
@@ -39,8 +41,10 @@ class Cylinder:
         if len(self.center) != 2:
             raise ValueError(f"cylinder centre must be (x, y), got {self.center!r}")
         if not self.radius > 0.0 or not self.height > 0.0:
-            raise ValueError(f"cylinder radius and height must be positive, got "
-                             f"radius={self.radius!r} height={self.height!r}")
+            raise ValueError(
+                f"cylinder radius and height must be positive, got "
+                f"radius={self.radius!r} height={self.height!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -91,8 +95,9 @@ def inflated(obstacle: Obstacle, amount: float) -> Obstacle:
     if isinstance(obstacle, Sphere):
         return Sphere(center=obstacle.center, radius=obstacle.radius + amount)
     if isinstance(obstacle, Box):
-        return Box(center=obstacle.center,
-                   half_sizes=tuple(h + amount for h in obstacle.half_sizes))
+        return Box(
+            center=obstacle.center, half_sizes=tuple(h + amount for h in obstacle.half_sizes)
+        )
     raise TypeError(f"not an obstacle: {obstacle!r}")
 
 
@@ -119,8 +124,9 @@ def penetration(obstacle: Obstacle, points: np.ndarray) -> np.ndarray:
         d = np.linalg.norm(p - np.asarray(obstacle.center), axis=-1)
         return np.maximum(1.0 - d / obstacle.radius, 0.0)
     if isinstance(obstacle, Box):
-        rel = np.max(np.abs(p - np.asarray(obstacle.center)) / np.asarray(obstacle.half_sizes),
-                     axis=-1)
+        rel = np.max(
+            np.abs(p - np.asarray(obstacle.center)) / np.asarray(obstacle.half_sizes), axis=-1
+        )
         return np.maximum(1.0 - rel, 0.0)
     raise TypeError(f"not an obstacle: {obstacle!r}")
 
@@ -137,7 +143,7 @@ def violation(
     samples = np.asarray(samples, dtype=float)
     lead = samples.shape[:-1]
     axis = sample_axis % len(lead)
-    total = np.zeros(lead[:axis] + lead[axis + 1:])
+    total = np.zeros(lead[:axis] + lead[axis + 1 :])
     for obstacle in obstacles:
         total = total + penetration(obstacle, samples).mean(axis=axis)
     return total
@@ -192,8 +198,10 @@ def shortest_path_around_cylinders(
         if _segment_blocked_xy(s[:2], g[:2], c, cyl.radius):
             lo, hi = min(s[2], g[2]), max(s[2], g[2])
             if lo < cyl.base or hi > cyl.base + cyl.height:
-                raise ValueError(f"cylinder {cyl} does not span the path's z range "
-                                 f"[{lo}, {hi}]: going over or under is not handled")
+                raise ValueError(
+                    f"cylinder {cyl} does not span the path's z range "
+                    f"[{lo}, {hi}]: going over or under is not handled"
+                )
             blocking.append(cyl)
     if not blocking:
         return float(np.linalg.norm(g - s))
@@ -207,3 +215,13 @@ def shortest_path_around_cylinders(
     arc = gamma - np.arccos(r / d1) - np.arccos(r / d2)
     xy = np.sqrt(d1 * d1 - r * r) + np.sqrt(d2 * d2 - r * r) + r * max(arc, 0.0)
     return float(np.hypot(xy, dz))
+
+
+def from_payload(obstacle: ObstaclePayload) -> Obstacle:
+    """The planner geometry of a shared-picture obstacle (as it stands at its sample time)."""
+    x, y, z = obstacle.centre
+    if obstacle.kind == "cylinder":
+        return Cylinder(center=(x, y), radius=obstacle.radius, base=z, height=obstacle.height)
+    if obstacle.kind == "sphere":
+        return Sphere(center=(x, y, z), radius=obstacle.radius)
+    return Box(center=(x, y, z), half_sizes=tuple(obstacle.half_extents))

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from gcs.hunt.formation import Formation
+from gcs.hunt.obstacles import from_payload
 from mission.metrics import compute_metrics, path_lengths, vertex_errors
 from mission.recording import (
     CSV_COLUMNS,
     Recording,
-    hunt_obstacle,
     read_trajectories_csv,
     write_trajectories_csv,
 )
@@ -141,11 +141,11 @@ def test_trajectories_csv_columns_and_round_trip(tmp_path):
 
 
 def test_hunt_obstacle_conversion():
-    c = hunt_obstacle(Obstacle.cylinder("c", 1, 2, 0.5, 10, base_z=1))
+    c = from_payload(Obstacle.cylinder("c", 1, 2, 0.5, 10, base_z=1))
     assert (c.center, c.radius, c.base, c.height) == ((1.0, 2.0), 0.5, 1.0, 10.0)
-    s = hunt_obstacle(Obstacle.sphere("s", (1, 2, 3), 2))
+    s = from_payload(Obstacle.sphere("s", (1, 2, 3), 2))
     assert (s.center, s.radius) == ((1.0, 2.0, 3.0), 2.0)
-    b = hunt_obstacle(Obstacle.box("b", (1, 2, 3), (1, 1, 2)))
+    b = from_payload(Obstacle.box("b", (1, 2, 3), (1, 1, 2)))
     assert (b.center, b.half_sizes) == ((1.0, 2.0, 3.0), (1.0, 1.0, 2.0))
 
 
