@@ -27,6 +27,7 @@ from gcs.picture import Picture
 from mission.launcher import Launcher, LaunchError
 from mission.scenario import Scenario
 from protocol import keys
+from protocol.mavlink import mavlink
 from protocol.payloads import Obstacle, PayloadError, VehicleTruth, decode
 from protocol.px4 import FlightMode
 
@@ -34,26 +35,42 @@ log = logging.getLogger(__name__)
 
 CONNECT_TIMEOUT_S = 30.0  # wall: processes start, sockets bind, first heartbeats
 
+# What the hunt needs of each vehicle's telemetry (Hz, simulation time), asked for with
+# SET_MESSAGE_INTERVAL at connect, as MAVSDK's set_rate_* does. PX4's onboard defaults
+# (ATTITUDE 100, GLOBAL_POSITION_INT 50, ...) would have the GCS spend most of its time
+# decoding frames it never reads; position comes faster instead, for the controllers.
+GCS_MESSAGE_RATES = {
+    mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 50.0,
+    mavlink.MAVLINK_MSG_ID_ATTITUDE: 10.0,
+    mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 5.0,
+    mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 2.0,
+    mavlink.MAVLINK_MSG_ID_ALTITUDE: 1.0,
+}
+
 
 class TruthRecorder:
     """Latest simulation truth per vehicle (for metrics: downwash exposure, collisions)."""
 
     def __init__(self, session: zenoh.Session, arena: str) -> None:
         self._lock = threading.Lock()
-        self.latest: dict[int, VehicleTruth] = {}
+        self._raw: dict[str, bytes] = {}  # latest payload per key, decoded only when asked
         self._sub = session.declare_subscriber(keys.truth_selector(arena), self._on)
 
     def _on(self, sample: zenoh.Sample) -> None:
-        try:
-            truth = decode(sample.payload.to_bytes(), VehicleTruth)
-        except PayloadError:
-            return
         with self._lock:
-            self.latest[truth.sysid] = truth
+            self._raw[str(sample.key_expr)] = sample.payload.to_bytes()
 
     def snapshot(self) -> dict[int, VehicleTruth]:
         with self._lock:
-            return dict(self.latest)
+            raw = list(self._raw.values())
+        out = {}
+        for data in raw:
+            try:
+                truth = decode(data, VehicleTruth)
+            except PayloadError:
+                continue
+            out[truth.sysid] = truth
+        return out
 
     def close(self) -> None:
         self._sub.undeclare()

@@ -78,7 +78,7 @@ class Box:
 Obstacle = Cylinder | Sphere | Box
 
 DEFAULT_VEHICLE_RADIUS = 0.25
-DEFAULT_MARGIN = 0.2  # m: room for the tracking error of a vehicle flying the path at speed
+DEFAULT_MARGIN = 0.4  # m: room for the tracking error of a vehicle flying the path at speed
 
 
 def inflated(obstacle: Obstacle, amount: float) -> Obstacle:

@@ -17,7 +17,7 @@ many metres of path lie how deep inside an obstacle, independently of the
 total path length, whereas the additive form dilutes the same intrusion on a
 long path. ``violation`` (eq. 6) is the sum over obstacles of the mean over
 samples of ``max(1 - d/r, 0)`` on obstacles inflated by the vehicle radius
-plus a margin (defaults 0.25 m + 0.2 m), see :mod:`gcs.hunt.obstacles`.
+plus a margin (defaults 0.25 m + 0.4 m), see :mod:`gcs.hunt.obstacles`.
 
 Update: Clerc's constriction (w = 0.7298, c1 = c2 = 1.49618), velocity clamp
 at a fraction of the search box per axis, positions clipped to the search

@@ -28,6 +28,7 @@ constructor, restarted by :meth:`PSOStrategy.reset`) and its current plan.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -36,11 +37,13 @@ import numpy as np
 from gcs.hunt.allocation import CostName, reassign
 from gcs.hunt.avoidance import AvoidanceParams, avoidance_accel
 from gcs.hunt.formation import Formation
+from gcs.hunt.obstacle_guard import GuardParams, guard_setpoints
 from gcs.hunt.obstacles import Obstacle
 from gcs.hunt.pso import PlannedPath, PSOParams, plan_paths
 from gcs.hunt.strategy import HunterState, Setpoint, TargetState
 from gcs.hunt.trajectory import Trajectory, TrajectoryLimits, time_parameterise
 
+log = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class PSOStrategyConfig:
@@ -59,6 +62,7 @@ class PSOStrategyConfig:
     nudge_gain: float = 0.05  # s^2
     nudge_max: float = 0.3
     arena: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
+    guard: GuardParams | None = field(default_factory=GuardParams)
 
 
 @dataclass(frozen=True, eq=False)
@@ -153,6 +157,11 @@ class PSOStrategy:
             v0 = max(float(vel[i] @ tangent) / norm, 0.0) if norm > 1e-9 else 0.0
             trajectories.append(time_parameterise(pts, cfg.limits, v_start=v0))
         self.replans += 1
+        log.info(
+            "replan %d at t=%.2f: %d obstacle(s), lengths %s m, infeasible %s",
+            self.replans, t, len(obstacles), [round(p.length, 2) for p in result.paths],
+            [s for s, p in zip(sysids, result.paths, strict=True) if not p.feasible],
+        )
         return HuntPlan(time=float(t), target=target.position.copy(), sysids=sysids,
                         obstacles=obstacles, offsets=offsets,
                         assignment=decision.assignment, switched=decision.switched,
@@ -197,6 +206,10 @@ class PSOStrategy:
             norm = np.linalg.norm(nudge, axis=1, keepdims=True)
             nudge *= np.minimum(1.0, cfg.nudge_max / np.maximum(norm, 1e-12))
             pos_sp += nudge
+        if obstacles and cfg.guard is not None:
+            q = np.array([h.position for h in hunters])
+            pos_sp, vel_sp, acc_sp = guard_setpoints(q, pos_sp, vel_sp, acc_sp, obstacles,
+                                                     cfg.guard)
         out = []
         for i, h in enumerate(hunters):
             d = target.position[:2] - h.position[:2]
