@@ -247,9 +247,19 @@ class SitlBackend:
         async def one(v):
             await v.arm()
             await v.takeoff(altitude)
-            # Takeoff -> Hold can pass between two 1 Hz heartbeats: wait for air, then Hold.
+            # Vehicles boot in Hold and Takeoff -> Hold can pass between two 1 Hz heartbeats:
+            # done is in the air, at altitude, and in Hold.
             await v.wait_in_air(True, timeout=timeout)
-            await v.wait_mode(FlightMode.HOLD, timeout=timeout)
+            await v.wait_for(
+                lambda s: (
+                    s.mode == FlightMode.HOLD
+                    and s.position is not None
+                    and s.home is not None
+                    and s.position[2] - s.home[2] > altitude - 0.3
+                ),
+                timeout,
+                f"holding at {altitude:.1f} m after takeoff",
+            )
 
         await asyncio.gather(*(one(v) for v in self.fleet))
 
