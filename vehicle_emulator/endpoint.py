@@ -121,6 +121,7 @@ class MessageHandler:
         self.sysid = sysid
         self.compid = M.MAV_COMP_ID_AUTOPILOT1
         self.rejected: Counter = Counter()
+        self.links: list[Link] = []  # all of the vehicle's links (set by the process)
 
     # -- entry point --
     def handle(self, link: Link, msg: M.MAVLink_message) -> None:
@@ -228,8 +229,13 @@ class MessageHandler:
         except ParamError as e:
             log.warning("PARAM_SET refused: %s", e)
             link.send(self.tm.statustext(M.MAV_SEVERITY_WARNING, f"param {name} refused"))
-        # Always answer with what is stored: the client sees success or refusal.
-        link.send(self._param_value(name))
+        # Always answer with what is stored: the client sees success or refusal. Like PX4,
+        # every other link hears of the change too, so all connected GCSs stay in sync.
+        answer = self._param_value(name)
+        for other in self.links or [link]:
+            if other is not link:
+                other.send(answer)
+        link.send(answer)
 
     # -- setpoints --
     def on_set_position_target_local_ned(self, link: Link, m) -> None:

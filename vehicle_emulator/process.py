@@ -110,6 +110,7 @@ class VehicleProcess:
                 StreamTable(NORMAL_RATES),
             ),
         ]
+        self.handler.links = self.links
         self.world_link = world_link
         self._by_sock = {link.sock: link for link in self.links}
         self._stop = False
