@@ -67,7 +67,16 @@ def achieved_speed(k: float, window: float) -> tuple[float, float]:
     gcs.bind(("127.0.0.1", 14550))  # a listener on the GCS link too, so both links stream
     gcs.setblocking(False)
     proc = subprocess.Popen(
-        [sys.executable, "-m", "vehicle_emulator", "--speed", str(k), "--no-world", "--log-level", "WARNING"],
+        [
+            sys.executable,
+            "-m",
+            "vehicle_emulator",
+            "--speed",
+            str(k),
+            "--no-world",
+            "--log-level",
+            "WARNING",
+        ],
         cwd=ROOT,
     )
     try:
