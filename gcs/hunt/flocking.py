@@ -83,23 +83,23 @@ def params_from_mapping(cls: type[P], overrides: Mapping[str, Any] | None,
     An unknown key, or a value of the wrong kind, raises ValueError naming the
     key (``strategy.params.<key>``).
     """
-    return _replace_from(cls(), overrides or {}, f"{strategy} strategy.params")
+    return _replace_from(cls(), overrides or {}, "strategy.params", strategy)
 
 
-def _replace_from(base: Any, overrides: Mapping[str, Any], prefix: str) -> Any:
+def _replace_from(base: Any, overrides: Mapping[str, Any], prefix: str, strategy: str) -> Any:
     fields = {f.name: f for f in dataclasses.fields(base)}
     changes: dict[str, Any] = {}
     for key, value in overrides.items():
         name = f"{prefix}.{key}"
         if key not in fields:
             raise ValueError(
-                f"{name}: unknown parameter (known: {', '.join(sorted(fields))})"
+                f"{name}: unknown {strategy} parameter (known: {', '.join(sorted(fields))})"
             )
         current = getattr(base, key)
         if dataclasses.is_dataclass(current) and not isinstance(current, type):
             if not isinstance(value, Mapping):
                 raise ValueError(f"{name}: expected a table, got {value!r}")
-            changes[key] = _replace_from(current, value, name)
+            changes[key] = _replace_from(current, value, name, strategy)
         elif isinstance(current, bool):
             if not isinstance(value, bool):
                 raise ValueError(f"{name}: expected true or false, got {value!r}")
