@@ -12,6 +12,8 @@ from pathlib import Path
 
 PROG = "uav-hunt"
 DEMO_FIGURES = ("fig4", "fig5", "fig6", "fig7")
+# The paper's comparisons: its baseline on each figure (reconstructions, see gcs/hunt/).
+DEMO_BASELINES = (("fig4", "flocking"), ("fig5", "sliding_mode"), ("fig6", "sliding_mode"))
 ATTITUDE_MAX_K = 2.0
 
 
@@ -149,11 +151,17 @@ def _run(args) -> int:
     if control == "attitude" and mode != "inprocess" and scenario.speed_factor > ATTITUDE_MAX_K:
         if args.speed is None:
             scenario = scenario.with_overrides(speed_factor=ATTITUDE_MAX_K)
-            print(f"{PROG}: attitude control: speed factor {ATTITUDE_MAX_K:g} (the GCS's 50 Hz "
-                  "loop cannot keep up faster; give --speed to insist)", file=sys.stderr)
+            print(
+                f"{PROG}: attitude control: speed factor {ATTITUDE_MAX_K:g} (the GCS's 50 Hz "
+                "loop cannot keep up faster; give --speed to insist)",
+                file=sys.stderr,
+            )
         else:
-            print(f"{PROG}: warning: attitude control above --speed {ATTITUDE_MAX_K:g} "
-                  "may lag and lose the hunters", file=sys.stderr)
+            print(
+                f"{PROG}: warning: attitude control above --speed {ATTITUDE_MAX_K:g} "
+                "may lag and lose the hunters",
+                file=sys.stderr,
+            )
     if args.connect and mode != "external":
         return _fail("--connect goes with --external")
     out = args.out or Path("runs") / scenario.name
@@ -196,7 +204,7 @@ def _summary(report: dict, out: Path) -> None:
 
 def _demo(args) -> int:
     from mission.launcher import LaunchError
-    from mission.report import format_table
+    from mission.report import PAPER_TOTAL_LENGTH_M, format_table
     from mission.run import RunOptions, execute_run
     from mission.scenario import ScenarioError
 
@@ -208,21 +216,31 @@ def _demo(args) -> int:
         f"({'vehicle processes over MAVLink + zenoh' if mode == 'sitl' else 'lockstep'})",
         file=sys.stderr,
     )
-    for fig in DEMO_FIGURES:
+    runs = [(fig, None) for fig in DEMO_FIGURES] + list(DEMO_BASELINES)
+    for fig, strategy in runs:
         try:
             scenario = _load(fig, args)
+            if strategy is not None:
+                scenario = scenario.with_overrides(strategy=strategy)
         except ScenarioError as e:
             return _fail(str(e))
-        print(f"-- {fig}: {scenario.description}", file=sys.stderr)
+        label = fig if strategy is None else f"{fig} {strategy}"
+        print(f"-- {label}: {scenario.description}", file=sys.stderr)
+        out = args.out / (fig if strategy is None else f"{fig}-{strategy}")
         try:
-            report = execute_run(scenario, RunOptions(out_dir=args.out / fig, mode=mode))
+            report = execute_run(scenario, RunOptions(out_dir=out, mode=mode))
         except LaunchError as e:
             return _fail(str(e))
-        report["figure"] = fig
+        report["figure"] = label
+        report["paper_m"] = PAPER_TOTAL_LENGTH_M.get((fig, scenario.strategy.name))
         rows.append(report)
     print(format_table(rows))
     (args.out / "summary.json").write_text(json.dumps(rows, indent=1, default=str))
-    print(f"\nplots and reports in {args.out}/<figure>/ ({time.monotonic() - t0:.0f} s)")
+    print(
+        "\nflocking and sliding_mode are this project's reconstructions of the paper's baselines"
+        " (its refs. [1, 2] and [4]);\nthe paper m column is what the paper reports for them."
+    )
+    print(f"plots and reports in {args.out}/<figure>/ ({time.monotonic() - t0:.0f} s)")
     return 0 if all(r["captured"] for r in rows) else 1
 
 

@@ -121,3 +121,23 @@ def test_unknown_scenario_is_exit_2(tmp_path):
     r = uav_hunt("run", "no-such-figure")
     assert r.returncode == 2
     assert "no-such-figure" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_demo_inprocess_prints_the_comparison_table(tmp_path):
+    r = uav_hunt("demo", "--inprocess", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0].split()[:2] == ["figure", "captured"]
+    rows = {" ".join(line.split()[:2]).replace(" yes", ""): line.split() for line in lines[2:9]}
+    for fig, paper in (
+        ("fig4", "26.30"),
+        ("fig5", "36.07"),
+        ("fig6", "53.94"),
+        ("fig4 flocking", "36.00"),
+        ("fig5 sliding_mode", "57.02"),
+    ):
+        cells = rows[fig]
+        assert "yes" in cells and paper in cells, cells
+    for fig in ("fig4", "fig5", "fig6", "fig7", "fig6-sliding_mode"):
+        assert (tmp_path / fig / "report.json").is_file()
+        assert (tmp_path / fig / "trajectories_3d.png").is_file()
