@@ -16,4 +16,7 @@ Modules (one job each):
 - :mod:`cascade_pi`: the paper's cascade PI position controller and attitude mapping.
 - :mod:`strategy`: value types and the ``Strategy`` protocol.
 - :mod:`pso_strategy`: the paper's method as a ``Strategy``.
+- :mod:`obstacle_guard`: last-line obstacle repulsion on the commanded setpoints.
+- :mod:`flocking`: the flocking-navigated baseline (a reconstruction), a ``Strategy``.
+- :mod:`sliding_mode`: the distributed sliding-mode baseline (a reconstruction).
 """
