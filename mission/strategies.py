@@ -7,8 +7,9 @@ an unknown key raises :class:`StrategyUnavailable` (a ValueError) naming it.
 
 from __future__ import annotations
 
-from gcs.hunt.flocking import FlockingParams, FlockingStrategy, params_from_mapping
+from gcs.hunt.flocking import FlockingParams, FlockingStrategy
 from gcs.hunt.pso_strategy import PSOStrategy, PSOStrategyConfig
+from gcs.hunt.reference import params_from_mapping
 from gcs.hunt.sliding_mode import SlidingModeParams, SlidingModeStrategy
 from gcs.hunt.strategy import Strategy
 from gcs.hunt.trajectory import TrajectoryLimits

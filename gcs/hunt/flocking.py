@@ -39,7 +39,7 @@ cosine (:func:`gcs.hunt.allocation.assign_vertices`).
 
 Set-points: the law is a double-integrator acceleration command. It is
 integrated into a smooth per-hunter reference ``(p_ref, v_ref)`` inside the
-strategy (:class:`ReferenceIntegrator`: semi-implicit Euler in sub-steps of at
+strategy (:class:`gcs.hunt.reference.ReferenceIntegrator`: semi-implicit Euler in sub-steps of at
 most ``max_substep``, ``|u| <= a_max``, ``|v_ref| <= v_max``, clamped to the
 arena) and each step sends ``(p_ref, v_ref, u)`` - position, velocity and
 acceleration feed-forward - for the vehicle's position controller to track.
@@ -48,161 +48,20 @@ designed for), which makes the output deterministic and smooth; a reference
 that runs more than ``leash`` metres ahead of the measured vehicle is pulled
 back to ``leash`` from it. Yaw points at the target.
 
-This module also holds the helpers the sliding-mode baseline shares
-(:class:`ReferenceIntegrator`, :func:`params_from_mapping`).
+The reference integrator and the common strategy frame live in
+:mod:`gcs.hunt.reference`, shared with the sliding-mode baseline.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, TypeVar
 
 import numpy as np
 
-from gcs.hunt.allocation import CostName, assign_vertices
-from gcs.hunt.formation import Formation
 from gcs.hunt.obstacles import Obstacle
+from gcs.hunt.reference import ReferenceStrategy
 from gcs.hunt.strategy import HunterState, Setpoint, TargetState
-from gcs.hunt.trajectory import TrajectoryLimits
-
-Arena = tuple[tuple[float, float, float], tuple[float, float, float]]
-P = TypeVar("P")
-
-# --------------------------------------------------------------------------- shared helpers
-
-
-def params_from_mapping(cls: type[P], overrides: Mapping[str, Any] | None,
-                        strategy: str = "strategy") -> P:
-    """``cls()`` with fields replaced from ``overrides`` (e.g. ``scenario.strategy.params``).
-
-    Numbers are accepted for float fields (not booleans), strings for string
-    fields, and a table for a nested dataclass field (applied recursively).
-    An unknown key, or a value of the wrong kind, raises ValueError naming the
-    key (``strategy.params.<key>``).
-    """
-    return _replace_from(cls(), overrides or {}, "strategy.params", strategy)
-
-
-def _replace_from(base: Any, overrides: Mapping[str, Any], prefix: str, strategy: str) -> Any:
-    fields = {f.name: f for f in dataclasses.fields(base)}
-    changes: dict[str, Any] = {}
-    for key, value in overrides.items():
-        name = f"{prefix}.{key}"
-        if key not in fields:
-            raise ValueError(
-                f"{name}: unknown {strategy} parameter (known: {', '.join(sorted(fields))})"
-            )
-        current = getattr(base, key)
-        if dataclasses.is_dataclass(current) and not isinstance(current, type):
-            if not isinstance(value, Mapping):
-                raise ValueError(f"{name}: expected a table, got {value!r}")
-            changes[key] = _replace_from(current, value, name, strategy)
-        elif isinstance(current, bool):
-            if not isinstance(value, bool):
-                raise ValueError(f"{name}: expected true or false, got {value!r}")
-            changes[key] = value
-        elif isinstance(current, (int, float)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-                math.isfinite(value)
-            ):
-                raise ValueError(f"{name}: expected a finite number, got {value!r}")
-            changes[key] = float(value) if isinstance(current, float) else value
-        elif isinstance(current, str):
-            if not isinstance(value, str):
-                raise ValueError(f"{name}: expected a string, got {value!r}")
-            changes[key] = value
-        else:  # pragma: no cover - every params field is one of the above
-            changes[key] = value
-    try:
-        return dataclasses.replace(base, **changes)
-    except (TypeError, ValueError) as e:
-        raise ValueError(f"{prefix}: {e}") from e
-
-
-def clip_norm(x: np.ndarray, limit: float) -> np.ndarray:
-    """Rows of ``x`` (n, 3) scaled down to norm at most ``limit``."""
-    norm = np.linalg.norm(x, axis=1, keepdims=True)
-    return x * np.minimum(1.0, limit / np.maximum(norm, 1e-12))
-
-
-AccelFn = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
-
-
-class ReferenceIntegrator:
-    """Per-hunter reference ``(p_ref, v_ref)`` driven by an acceleration law.
-
-    :meth:`advance` integrates ``law(p, v, tau) -> u`` (``tau`` seconds since
-    the last call) from the previous call's time to ``t`` in sub-steps of at
-    most ``max_substep`` (semi-implicit Euler), with ``|u| <= a_max`` and
-    ``|v| <= v_max``, keeps the reference inside the arena and within
-    ``leash`` of the measured positions, and returns ``(p_ref, v_ref, u)``.
-    A new set of hunters (or the first call) restarts it from the measured
-    states. Gaps longer than ``max_gap`` are integrated as ``max_gap``
-    (a paused loop does not make the reference jump).
-    """
-
-    def __init__(self, limits: TrajectoryLimits, arena: Arena | None, leash: float,
-                 max_substep: float, max_gap: float) -> None:
-        self.limits = limits
-        self.arena = None if arena is None else (np.asarray(arena[0], float),
-                                                 np.asarray(arena[1], float))
-        self.leash = leash
-        self.max_substep = max_substep
-        self.max_gap = max_gap
-        self.reset()
-
-    def reset(self) -> None:
-        self.sysids: tuple[int, ...] | None = None
-        self.t: float = 0.0
-        self.p = np.zeros((0, 3))
-        self.v = np.zeros((0, 3))
-
-    def advance(self, t: float, hunters: Sequence[HunterState], law: AccelFn
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        sysids = tuple(h.sysid for h in hunters)
-        q = np.array([h.position for h in hunters], dtype=float)
-        if sysids != self.sysids:
-            self.sysids = sysids
-            self.t = float(t)
-            self.p = q.copy()
-            self.v = clip_norm(np.array([h.velocity for h in hunters], dtype=float),
-                               self.limits.v_max)
-        dt = min(max(float(t) - self.t, 0.0), self.max_gap)
-        self.t = max(self.t, float(t))
-        k = max(1, math.ceil(dt / self.max_substep - 1e-9))
-        h = dt / k
-        u = np.zeros_like(self.p)
-        for j in range(k if dt > 0.0 else 0):
-            u = clip_norm(law(self.p, self.v, j * h), self.limits.a_max)
-            self.v = clip_norm(self.v + u * h, self.limits.v_max)
-            self.p = self.p + self.v * h
-            self._clamp()
-        # leash: never run away from the vehicle that has to track the reference
-        lag = self.p - q
-        dist = np.linalg.norm(lag, axis=1, keepdims=True)
-        self.p = q + lag * np.minimum(1.0, self.leash / np.maximum(dist, 1e-12))
-        u = clip_norm(law(self.p, self.v, dt), self.limits.a_max)  # feed-forward at t
-        return self.p.copy(), self.v.copy(), u
-
-    def _clamp(self) -> None:
-        if self.arena is None:
-            return
-        lo, hi = self.arena
-        below, above = self.p < lo, self.p > hi
-        self.p = np.clip(self.p, lo, hi)
-        self.v = np.where(below, np.maximum(self.v, 0.0),
-                          np.where(above, np.minimum(self.v, 0.0), self.v))
-
-
-def yaw_to_target(position: np.ndarray, target: np.ndarray) -> float | None:
-    d = target[:2] - position[:2]
-    return float(np.arctan2(d[1], d[0])) if float(np.hypot(*d)) > 0.1 else None
-
-
-# --------------------------------------------------------------------------- flocking
 
 
 @dataclass(frozen=True)
@@ -301,57 +160,22 @@ def flocking_accel(q: np.ndarray, v: np.ndarray, goals: np.ndarray, params: Floc
     return u
 
 
-class FlockingStrategy:
+class FlockingStrategy(ReferenceStrategy):
     """Flocking-navigated hunting (reconstruction of Chen, refs [1], [2]); see the module doc."""
 
     name = "flocking"
-
-    def __init__(self, params: FlockingParams | None = None,
-                 formation: Formation | None = None,
-                 limits: TrajectoryLimits | None = None,
-                 arena: Arena | None = None) -> None:
-        self.params = params if params is not None else FlockingParams()
-        self.formation = formation if formation is not None else Formation()
-        self.limits = limits if limits is not None else TrajectoryLimits()
-        self.arena = arena
-        self._ref = ReferenceIntegrator(self.limits, arena, self.params.leash,
-                                        self.params.max_substep, max_gap=0.5)
-        self.reset()
-
-    def reset(self) -> None:
-        self._ref.reset()
-        self._sysids: tuple[int, ...] | None = None
-        self._offsets = np.zeros((0, 3))  # per hunter, in sysids order
-
-    def vertex_offsets(self) -> dict[int, np.ndarray]:
-        if self._sysids is None:
-            return {}
-        return {s: self._offsets[i].copy() for i, s in enumerate(self._sysids)}
-
-    def _assign(self, hunters: Sequence[HunterState], target: TargetState) -> None:
-        n = len(hunters)
-        offsets = self.formation.offsets(n)
-        q = np.array([h.position for h in hunters])
-        cost: CostName = "cosine" if self.params.assignment_cost == "cosine" else "distance"
-        assignment = assign_vertices(q, target.position + offsets, target.position, cost)
-        self._sysids = tuple(h.sysid for h in hunters)
-        self._offsets = offsets[assignment]
+    default_params = FlockingParams
 
     def step(self, t: float, hunters: Sequence[HunterState], target: TargetState,
              obstacles: Sequence[Obstacle]) -> list[Setpoint]:
         del obstacles  # the flocking baseline has no obstacle term (paper: obstacle-free)
         if not hunters:
             return []
-        if self._sysids != tuple(h.sysid for h in hunters):
-            self._assign(hunters, target)
+        self._assign_once(hunters, target)
         goals = target.position[None, :] + self._offsets
         params, v_max = self.params, self.limits.v_max
 
         def law(p: np.ndarray, v: np.ndarray, tau: float) -> np.ndarray:
             return flocking_accel(p, v, goals, params, v_max)
 
-        p_ref, v_ref, u = self._ref.advance(t, hunters, law)
-        return [Setpoint(sysid=h.sysid, position=p_ref[i], velocity=v_ref[i],
-                         acceleration=u[i], yaw=yaw_to_target(p_ref[i], target.position))
-                for i, h in enumerate(hunters)]
-
+        return self._follow(t, hunters, target, law)

@@ -22,9 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gcs.hunt.obstacles import Obstacle, signed_distance
-
-_H = 1e-3  # m, central-difference step for the surface normal
+from gcs.hunt.obstacles import Obstacle, signed_distance, surface_normals
 
 
 @dataclass(frozen=True)
@@ -34,19 +32,6 @@ class GuardParams:
     keep_out_m: float = 0.15  # minimum edge clearance of a position setpoint
     gain: float = 1.5  # m^2/s^2
     max_accel: float = 6.0  # m/s^2
-
-
-def _normals(obstacle: Obstacle, points: np.ndarray) -> np.ndarray:
-    """Outward unit normals of the signed distance field at points (N, 3)."""
-    grad = np.empty_like(points)
-    for axis in range(3):
-        step = np.zeros(3)
-        step[axis] = _H
-        grad[:, axis] = signed_distance(obstacle, points + step) - signed_distance(
-            obstacle, points - step
-        )
-    norm = np.linalg.norm(grad, axis=1, keepdims=True)
-    return np.where(norm > 1e-12, grad / np.maximum(norm, 1e-12), 0.0)
 
 
 def guard_setpoints(
@@ -68,7 +53,7 @@ def guard_setpoints(
         clearance = signed_distance(o, q) - r
         near = clearance < params.influence_m
         if np.any(near):
-            n = _normals(o, q[near])
+            n = surface_normals(o, q[near])
             c = np.maximum(clearance[near], 0.05)
             mag = np.minimum(params.gain * (1.0 / c - 1.0 / params.influence_m), params.max_accel)
             acc_sp[near] += mag[:, None] * n
@@ -77,6 +62,6 @@ def guard_setpoints(
         sp_clear = signed_distance(o, pos_sp) - r
         inside = sp_clear < params.keep_out_m
         if np.any(inside):
-            n = _normals(o, pos_sp[inside])
+            n = surface_normals(o, pos_sp[inside])
             pos_sp[inside] += (params.keep_out_m - sp_clear[inside])[:, None] * n
     return pos_sp, vel_sp, acc_sp

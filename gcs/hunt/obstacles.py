@@ -168,6 +168,18 @@ def signed_distance(obstacle: Obstacle, points: np.ndarray) -> np.ndarray:
     return outside + inside
 
 
+def surface_normals(obstacle: Obstacle, points: np.ndarray, h: float = 1e-4) -> np.ndarray:
+    """Outward unit normals (N, 3) of the signed distance field at points (N, 3)."""
+    points = np.asarray(points, dtype=float)
+    grad = np.empty_like(points)
+    for k in range(3):
+        dp = np.zeros(3)
+        dp[k] = h
+        grad[:, k] = signed_distance(obstacle, points + dp) - signed_distance(obstacle, points - dp)
+    norm = np.linalg.norm(grad, axis=1, keepdims=True)
+    return np.where(norm > 1e-12, grad / np.maximum(norm, 1e-12), 0.0)
+
+
 def _segment_blocked_xy(s: np.ndarray, g: np.ndarray, c: np.ndarray, r: float) -> bool:
     d = g - s
     dd = float(d @ d)

@@ -42,7 +42,7 @@ differences) and ``w = 1 - d / d0`` inside the influence distance ``d0``:
 - damping of the approach speed ``k_v w max(-v . n, 0)`` along ``n``.
 
 Set-points: as :mod:`gcs.hunt.flocking` - the law drives an internal
-double-integrator reference (:class:`gcs.hunt.flocking.ReferenceIntegrator`,
+double-integrator reference (:class:`gcs.hunt.reference.ReferenceIntegrator`,
 ``|u| <= a_max``, ``|v| <= v_max``, arena-clamped, leashed to the measured
 vehicle) and each step sends ``(p_ref, v_ref, u)``. Yaw points at the target.
 Pure and deterministic.
@@ -55,13 +55,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gcs.hunt.allocation import CostName, assign_vertices
 from gcs.hunt.avoidance import AvoidanceParams, avoidance_accel
-from gcs.hunt.flocking import Arena, ReferenceIntegrator, clip_norm, yaw_to_target
-from gcs.hunt.formation import Formation
-from gcs.hunt.obstacles import Obstacle, inflate_all, signed_distance
+from gcs.hunt.obstacles import Obstacle, inflate_all, signed_distance, surface_normals
+from gcs.hunt.reference import ReferenceStrategy, clip_norm
 from gcs.hunt.strategy import HunterState, Setpoint, TargetState
-from gcs.hunt.trajectory import TrajectoryLimits
 
 
 @dataclass(frozen=True)
@@ -106,17 +103,6 @@ def sat(x: np.ndarray) -> np.ndarray:
     return x / np.maximum(norm, 1.0)
 
 
-def _gradient(obstacle: Obstacle, points: np.ndarray, h: float = 1e-4) -> np.ndarray:
-    grad = np.empty_like(points)
-    for k in range(3):
-        dp = np.zeros(3)
-        dp[k] = h
-        grad[:, k] = (signed_distance(obstacle, points + dp)
-                      - signed_distance(obstacle, points - dp)) / (2.0 * h)
-    norm = np.linalg.norm(grad, axis=1, keepdims=True)
-    return grad / np.maximum(norm, 1e-12)
-
-
 def obstacle_shaping(u_nom: np.ndarray, p: np.ndarray, v: np.ndarray,
                      inflated: Sequence[Obstacle], params: SlidingModeParams) -> np.ndarray:
     """``u_nom`` (n, 3) with the obstacle terms of the module doc applied (inflated obstacles)."""
@@ -127,7 +113,7 @@ def obstacle_shaping(u_nom: np.ndarray, p: np.ndarray, v: np.ndarray,
         near = d < params.d0
         if not np.any(near):
             continue
-        n = _gradient(obstacle, p)
+        n = surface_normals(obstacle, p)
         w = np.clip(1.0 - d / params.d0, 0.0, 1.0)[:, None]
         inward = np.minimum(np.sum(u * n, axis=1, keepdims=True), 0.0)  # <= 0
         removed = -w * inward  # >= 0: magnitude taken out of the inward component
@@ -144,44 +130,19 @@ def obstacle_shaping(u_nom: np.ndarray, p: np.ndarray, v: np.ndarray,
     return u + extra
 
 
-class SlidingModeStrategy:
+class SlidingModeStrategy(ReferenceStrategy):
     """Distributed sliding-mode encirclement (reconstruction of ref. [4]); see the module doc."""
 
     name = "sliding_mode"
 
-    def __init__(self, params: SlidingModeParams | None = None,
-                 formation: Formation | None = None,
-                 limits: TrajectoryLimits | None = None,
-                 arena: Arena | None = None) -> None:
-        self.params = params if params is not None else SlidingModeParams()
-        self.formation = formation if formation is not None else Formation()
-        self.limits = limits if limits is not None else TrajectoryLimits()
-        self.arena = arena
-        self._ref = ReferenceIntegrator(self.limits, arena, self.params.leash,
-                                        self.params.max_substep, max_gap=0.5)
-        self.reset()
+    default_params = SlidingModeParams
 
     def reset(self) -> None:
-        self._ref.reset()
-        self._sysids: tuple[int, ...] | None = None
-        self._offsets = np.zeros((0, 3))
+        super().reset()
         self._target_prev: tuple[float, np.ndarray] | None = None
         self._a_target = np.zeros(3)
         self._obstacles: tuple[Obstacle, ...] | None = None
         self._inflated: tuple[Obstacle, ...] = ()
-
-    def vertex_offsets(self) -> dict[int, np.ndarray]:
-        if self._sysids is None:
-            return {}
-        return {s: self._offsets[i].copy() for i, s in enumerate(self._sysids)}
-
-    def _assign(self, hunters: Sequence[HunterState], target: TargetState) -> None:
-        offsets = self.formation.offsets(len(hunters))
-        q = np.array([h.position for h in hunters])
-        cost: CostName = "cosine" if self.params.assignment_cost == "cosine" else "distance"
-        assignment = assign_vertices(q, target.position + offsets, target.position, cost)
-        self._sysids = tuple(h.sysid for h in hunters)
-        self._offsets = offsets[assignment]
 
     def _update_target_accel(self, t: float, target: TargetState) -> np.ndarray:
         prev = self._target_prev
@@ -200,8 +161,7 @@ class SlidingModeStrategy:
         if not hunters:
             return []
         prm = self.params
-        if self._sysids != tuple(h.sysid for h in hunters):
-            self._assign(hunters, target)
+        self._assign_once(hunters, target)
         obstacles = tuple(obstacles)
         if obstacles != self._obstacles:
             self._obstacles = obstacles
@@ -225,7 +185,4 @@ class SlidingModeStrategy:
                 u = u + prm.agent_gain * avoidance_accel(p, v, prm.avoidance)
             return u
 
-        p_ref, v_ref, u = self._ref.advance(t, hunters, law)
-        return [Setpoint(sysid=h.sysid, position=p_ref[i], velocity=v_ref[i],
-                         acceleration=u[i], yaw=yaw_to_target(p_ref[i], target.position))
-                for i, h in enumerate(hunters)]
+        return self._follow(t, hunters, target, law)

@@ -15,10 +15,10 @@ from gcs.hunt.flocking import (
     FlockingParams,
     FlockingStrategy,
     flocking_accel,
-    params_from_mapping,
     predict_crossings,
 )
 from gcs.hunt.obstacles import Cylinder, signed_distance
+from gcs.hunt.reference import params_from_mapping
 from gcs.hunt.sliding_mode import SlidingModeParams, SlidingModeStrategy
 from gcs.hunt.strategy import HunterState, Strategy, TargetState
 from mission.scenario import StrategySpec, find_scenario, load_scenario
