@@ -94,12 +94,14 @@ def test_inprocess_is_deterministic(tmp_path):
 
 
 def test_external_and_inprocess_agree_with_sitl(tmp_path, processes):
-    sitl = run_json("fig6", "--out", str(tmp_path / "sitl"))
-    inproc = run_json("fig6", "--inprocess", "--out", str(tmp_path / "inprocess"))
-    scenario = load_scenario(find_scenario("fig6"))
+    # Fig. 5; bench/bench_modes.py compares all four figures (SITL varies run to run: a
+    # hunter's post-arrival overshoot near the 0.3 m capture radius can delay capture).
+    sitl = run_json("fig5", "--out", str(tmp_path / "sitl"))
+    inproc = run_json("fig5", "--inprocess", "--out", str(tmp_path / "inprocess"))
+    scenario = load_scenario(find_scenario("fig5"))
     for i, home in enumerate(scenario.vehicles.homes):
         processes.vehicle(i, 4.0, home)
-    external = run_json("fig6", "--external", "--out", str(tmp_path / "external"))
+    external = run_json("fig5", "--external", "--out", str(tmp_path / "external"))
     for r in (sitl, inproc, external):
         assert r["captured"], r
     ref = sitl["total_path_length_m"]
