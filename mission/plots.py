@@ -51,6 +51,24 @@ def _save(fig: Figure, path: Path) -> Path:
     return path
 
 
+def _finish(
+    fig: Figure,
+    ax: Any,
+    labels: tuple[str, str],
+    scenario: Scenario,
+    report: Mapping[str, Any],
+    legend_loc: str,
+    path: str | Path,
+) -> Path:
+    """Axis labels, the run's title, the legend; lay out and write the PNG."""
+    ax.set_xlabel(labels[0])
+    ax.set_ylabel(labels[1])
+    ax.set_title(_title(scenario, report), fontsize=10)
+    ax.legend(loc=legend_loc, fontsize=8)
+    fig.tight_layout()
+    return _save(fig, Path(path))
+
+
 def _title(scenario: Scenario, report: Mapping[str, Any]) -> str:
     parts = [f"{scenario.name} ({report.get('strategy', scenario.strategy.name)})"]
     total = report.get("total_path_length_m")
@@ -219,13 +237,8 @@ def plot_trajectories_3d(
             ax.plot(*track.T, color="0.4", linestyle=":", linewidth=1.0)
         extent.append(np.array([o.aabb_centre]))
     _set_equal_3d(ax, np.vstack(extent))
-    ax.set_xlabel("x east (m)")
-    ax.set_ylabel("y north (m)")
     ax.set_zlabel("z up (m)")
-    ax.set_title(_title(scenario, report), fontsize=10)
-    ax.legend(loc="upper left", fontsize=8)
-    fig.tight_layout()
-    return _save(fig, Path(path))
+    return _finish(fig, ax, ("x east (m)", "y north (m)"), scenario, report, "upper left", path)
 
 
 def plot_top_view(
@@ -272,12 +285,7 @@ def plot_top_view(
             ax.plot(track[:, 0], track[:, 1], color="0.4", ls=":", lw=1.0)
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
-    ax.set_xlabel("x east (m)")
-    ax.set_ylabel("y north (m)")
-    ax.set_title(_title(scenario, report), fontsize=10)
-    ax.legend(loc="best", fontsize=8)
-    fig.tight_layout()
-    return _save(fig, Path(path))
+    return _finish(fig, ax, ("x east (m)", "y north (m)"), scenario, report, "best", path)
 
 
 def plot_vertex_error(
@@ -309,14 +317,10 @@ def plot_vertex_error(
         if began is not None:
             ax.axvspan(began, capture, color="0.5", alpha=0.2, label="hold")
         ax.axvline(capture, color="k", lw=1.2, label=f"captured {capture:.1f} s")
-    ax.set_xlabel("hunt time (s)")
-    ax.set_ylabel("distance to vertex (m)")
     ax.set_ylim(bottom=0.0)
     ax.grid(True, alpha=0.3)
-    ax.set_title(_title(scenario, report), fontsize=10)
-    ax.legend(loc="upper right", fontsize=8)
-    fig.tight_layout()
-    return _save(fig, Path(path))
+    labels = ("hunt time (s)", "distance to vertex (m)")
+    return _finish(fig, ax, labels, scenario, report, "upper right", path)
 
 
 def plot_all(
