@@ -173,7 +173,12 @@ class HuntMission:
             # The controller integrates over the time that really passed (a busy GCS is late).
             step = min(max(t - t_prev, 1e-3), 0.2)
             t_prev = t
+            replans = getattr(self.strategy, "replans", None)
             cmds = controller.tick(t, step, hunters, target, obstacles, backend.linked())
+            if replans is not None and self.strategy.replans != replans:
+                # Planning took simulation time in SITL (the vehicles flew on): the new
+                # trajectories start now, not when they were asked for. Zero in-process.
+                self.strategy.start_plan_later(backend.now() - t)
             backend.command(cmds)
             offsets = self.strategy.vertex_offsets()
             nan3 = np.full(3, np.nan)

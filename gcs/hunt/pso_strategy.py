@@ -28,6 +28,7 @@ constructor, restarted by :meth:`PSOStrategy.reset`) and its current plan.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -44,6 +45,7 @@ from gcs.hunt.strategy import HunterState, Setpoint, TargetState
 from gcs.hunt.trajectory import Trajectory, TrajectoryLimits, time_parameterise
 
 log = logging.getLogger(__name__)
+
 
 @dataclass(frozen=True)
 class PSOStrategyConfig:
@@ -101,14 +103,29 @@ class PSOStrategy:
     def plan(self) -> HuntPlan | None:
         return self._plan
 
+    def start_plan_later(self, delay: float) -> None:
+        """The current plan's trajectories start ``delay`` s later than planned.
+
+        A replan takes real time while the vehicles fly on; a caller that measures it
+        (simulation time) starts the trajectories when the plan was ready instead of
+        when it was asked for, so the first setpoints do not run ahead of the hunters.
+        """
+        if self._plan is not None and delay > 0.0:
+            self._plan = dataclasses.replace(self._plan, time=self._plan.time + delay)
+
     def vertex_offsets(self) -> dict[int, np.ndarray]:
         plan = self._plan
         if plan is None:
             return {}
         return {s: plan.vertex_offset(i) for i, s in enumerate(plan.sysids)}
 
-    def _needs_replan(self, t: float, sysids: tuple[int, ...], target: TargetState,
-                      obstacles: tuple[Obstacle, ...]) -> bool:
+    def _needs_replan(
+        self,
+        t: float,
+        sysids: tuple[int, ...],
+        target: TargetState,
+        obstacles: tuple[Obstacle, ...],
+    ) -> bool:
         plan = self._plan
         if plan is None or plan.sysids != sysids or plan.obstacles != obstacles:
             return True
@@ -121,8 +138,13 @@ class PSOStrategy:
             return en_route
         return False
 
-    def _replan(self, t: float, hunters: Sequence[HunterState], target: TargetState,
-                obstacles: tuple[Obstacle, ...]) -> HuntPlan:
+    def _replan(
+        self,
+        t: float,
+        hunters: Sequence[HunterState],
+        target: TargetState,
+        obstacles: tuple[Obstacle, ...],
+    ) -> HuntPlan:
         cfg = self.config
         n = len(hunters)
         sysids = tuple(h.sysid for h in hunters)
@@ -133,8 +155,16 @@ class PSOStrategy:
         current = None
         if self._plan is not None and self._plan.sysids == sysids:
             current = self._plan.assignment
-        decision = reassign(current, pos, vertices, target.position, cfg.assignment_cost,
-                            cfg.switch_margin_rel, cfg.switch_margin_abs, cfg.lock_radius)
+        decision = reassign(
+            current,
+            pos,
+            vertices,
+            target.position,
+            cfg.assignment_cost,
+            cfg.switch_margin_rel,
+            cfg.switch_margin_abs,
+            cfg.lock_radius,
+        )
         goals = vertices[decision.assignment]
         arena = None
         if cfg.arena is not None:
@@ -142,9 +172,13 @@ class PSOStrategy:
         result = plan_paths(pos, goals, obstacles, self._rng, cfg.pso, arena)
         # hunters kept on their vertex and already within the lock radius keep
         # tracking the live vertex: no new trajectory (avoids a one-step lag)
-        kept = np.zeros(n, dtype=bool) if current is None else (
-            (decision.assignment == current)
-            & (np.linalg.norm(pos - goals, axis=1) <= cfg.lock_radius)
+        kept = (
+            np.zeros(n, dtype=bool)
+            if current is None
+            else (
+                (decision.assignment == current)
+                & (np.linalg.norm(pos - goals, axis=1) <= cfg.lock_radius)
+            )
         )
         trajectories = []
         for i, path in enumerate(result.paths):
@@ -159,14 +193,24 @@ class PSOStrategy:
         self.replans += 1
         log.info(
             "replan %d at t=%.2f: %d obstacle(s), lengths %s m, infeasible %s",
-            self.replans, t, len(obstacles), [round(p.length, 2) for p in result.paths],
+            self.replans,
+            t,
+            len(obstacles),
+            [round(p.length, 2) for p in result.paths],
             [s for s, p in zip(sysids, result.paths, strict=True) if not p.feasible],
         )
-        return HuntPlan(time=float(t), target=target.position.copy(), sysids=sysids,
-                        obstacles=obstacles, offsets=offsets,
-                        assignment=decision.assignment, switched=decision.switched,
-                        paths=result.paths, trajectories=tuple(trajectories),
-                        iterations=result.iterations)
+        return HuntPlan(
+            time=float(t),
+            target=target.position.copy(),
+            sysids=sysids,
+            obstacles=obstacles,
+            offsets=offsets,
+            assignment=decision.assignment,
+            switched=decision.switched,
+            paths=result.paths,
+            trajectories=tuple(trajectories),
+            iterations=result.iterations,
+        )
 
     def step(
         self,
@@ -208,12 +252,20 @@ class PSOStrategy:
             pos_sp += nudge
         if obstacles and cfg.guard is not None:
             q = np.array([h.position for h in hunters])
-            pos_sp, vel_sp, acc_sp = guard_setpoints(q, pos_sp, vel_sp, acc_sp, obstacles,
-                                                     cfg.guard)
+            pos_sp, vel_sp, acc_sp = guard_setpoints(
+                q, pos_sp, vel_sp, acc_sp, obstacles, cfg.guard
+            )
         out = []
         for i, h in enumerate(hunters):
             d = target.position[:2] - h.position[:2]
             yaw = float(np.arctan2(d[1], d[0])) if float(np.hypot(*d)) > 0.1 else None
-            out.append(Setpoint(sysid=h.sysid, position=pos_sp[i], velocity=vel_sp[i],
-                                acceleration=acc_sp[i], yaw=yaw))
+            out.append(
+                Setpoint(
+                    sysid=h.sysid,
+                    position=pos_sp[i],
+                    velocity=vel_sp[i],
+                    acceleration=acc_sp[i],
+                    yaw=yaw,
+                )
+            )
         return out
