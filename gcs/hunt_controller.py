@@ -73,7 +73,6 @@ class HuntController:
         self.gains = gains
         self.limits = limits
         self._pi: dict[int, PIState] = {}
-        self.last_setpoints: dict[int, Setpoint] = {}
 
     def _integral(self, sysid: int) -> np.ndarray:
         pi = self._pi.get(sysid)
@@ -82,7 +81,6 @@ class HuntController:
     def reset(self) -> None:
         self.strategy.reset()
         self._pi.clear()
-        self.last_setpoints.clear()
 
     def tick(
         self,
@@ -99,7 +97,6 @@ class HuntController:
         out: dict[int, Command] = {}
         live: list[Setpoint] = []
         for sp in setpoints:
-            self.last_setpoints[sp.sysid] = sp
             if linked is not None and not linked.get(sp.sysid, True):
                 self._pi.pop(sp.sysid, None)  # restart the integrator when it comes back
                 continue

@@ -21,7 +21,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from protocol.px4 import GCS_LOCAL_PORT, OFFBOARD_LOCAL_PORT
 from protocol.zenoh_session import close_quietly, host_router
 
 log = logging.getLogger(__name__)
@@ -47,13 +46,6 @@ class Child:
     proc: subprocess.Popen
     log_path: Path
     expected_exit: bool = False
-
-    def tail(self, lines: int = 5) -> str:
-        try:
-            text = self.log_path.read_text(errors="replace").strip().splitlines()
-        except OSError:
-            return ""
-        return "\n".join(text[-lines:])
 
     def error_line(self) -> str:
         """The child's own error message (an 'error:' line) or its last log line."""
@@ -164,14 +156,6 @@ class Launcher:
                 why = child.error_line() or f"exit code {rc}"
                 raise LaunchError(f"{child.name} exited (code {rc}): {why}")
 
-    def wait_started(self, seconds: float = 0.5) -> None:
-        """Fail fast on children that die at start (bad option, busy port)."""
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.check()
-            time.sleep(0.02)
-        self.check()
-
     # ---- stopping -------------------------------------------------------------------------
     def stop(self) -> None:
         for child in self.children:
@@ -191,8 +175,4 @@ class Launcher:
         self.router = None
 
 
-def vehicle_ports(instance: int) -> tuple[int, int]:
-    return OFFBOARD_LOCAL_PORT + instance, GCS_LOCAL_PORT + instance
-
-
-__all__ = ["Child", "LaunchError", "Launcher", "vehicle_ports"]
+__all__ = ["Child", "LaunchError", "Launcher"]

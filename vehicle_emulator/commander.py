@@ -248,11 +248,7 @@ class Commander:
     # ---- mode bookkeeping --------------------------------------------------
     def _set_mode(self, mode: FlightMode, now: float, state: RigidBodyState) -> None:
         if mode == FlightMode.HOLD:
-            self._hold_target = (
-                state.position
-                if not self.landed
-                else (state.position[0], state.position[1], state.position[2])
-            )
+            self._hold_target = state.position
             self._hold_yaw = self._yaw(state)
         elif mode == FlightMode.LAND:
             self._land_xy = (state.position[0], state.position[1])

@@ -19,7 +19,6 @@ from .rotation import (
     Vec3,
     clamp,
     cross,
-    dot,
     norm,
     normalized,
     q_canonical,
@@ -96,9 +95,8 @@ class PositionController:
     def __init__(self, params: ParamStore) -> None:
         self.params = params
         self.vel_int: list[float] = [0.0, 0.0, 0.0]
-        self.last_vel_sp: Vec3 = (0.0, 0.0, 0.0)
 
-    def reset(self, hover_integrator: bool = False) -> None:
+    def reset(self) -> None:
         self.vel_int = [0.0, 0.0, 0.0]
 
     def update(
@@ -132,7 +130,6 @@ class PositionController:
             (vel_sp[0] - ff[0], vel_sp[1] - ff[1]), (ff[0], ff[1]), v_max
         )
         vel_sp[2] = clamp(vel_sp[2], -P["MPC_Z_VEL_MAX_UP"], P["MPC_Z_VEL_MAX_DN"])
-        self.last_vel_sp = (vel_sp[0], vel_sp[1], vel_sp[2])
 
         # Velocity PID -> acceleration setpoint.
         kvp = (P["MPC_XY_VEL_P_ACC"], P["MPC_XY_VEL_P_ACC"], P["MPC_Z_VEL_P_ACC"])
@@ -347,10 +344,6 @@ def yaw_of(q: Quat) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-def body_axis_z(q: Quat) -> Vec3:
-    return q_rotate(q, (0.0, 0.0, 1.0))
-
-
 __all__ = [
     "AttitudeController",
     "AttitudeSetpoint",
@@ -359,7 +352,6 @@ __all__ = [
     "RateController",
     "RatesSetpoint",
     "TrajectorySetpoint",
-    "dot",
     "mix",
     "thrust_to_attitude",
     "yaw_of",

@@ -11,7 +11,6 @@ from dataclasses import dataclass, field
 
 from protocol.geodesy import GeoOrigin
 from protocol.mavlink import mavlink
-from protocol.px4 import FlightMode
 
 from .commander import LandedState
 from .rotation import q_to_euler
@@ -351,10 +350,6 @@ class TelemetryBuilder:
 
     def statustext(self, severity: int, text: str) -> M.MAVLink_message:
         return M.MAVLink_statustext_message(severity, text[:50].encode(), 0, 0)
-
-
-def mode_name(mode: FlightMode) -> str:
-    return mode.name
 
 
 __all__ = ["LandedState", "NORMAL_RATES", "ONBOARD_RATES", "StreamTable", "TelemetryBuilder"]
