@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from gcs.hunt.strategy import Strategy
-from mission.flight import TAKEOFF_ALTITUDE_M, HuntMission, Progress
+from mission.hunt import TAKEOFF_ALTITUDE_M, HuntMission, Progress
 from mission.run import RunOptions, open_backend, truth_summary, write_outputs
 from mission.scenario import Scenario, find_scenario, load_scenario
 

@@ -97,7 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["world"]:
-        from mission import world_process
+        from world_emulator import process as world_process
 
         return world_process.main(argv[1:])
     args = build_parser().parse_args(argv)
@@ -137,7 +137,7 @@ def _scenarios() -> int:
 
 
 def _run(args) -> int:
-    from mission.launcher import LaunchError
+    from mission.backends.launcher import LaunchError
     from mission.run import RunOptions, execute_run
     from mission.scenario import ScenarioError
     from mission.strategies import StrategyUnavailable
@@ -180,7 +180,7 @@ def _run(args) -> int:
     except TimeoutError as e:
         return _fail(f"{scenario.name}: {e}")
     if args.json:
-        from mission.report import report_json
+        from mission.analysis.report import report_json
 
         print(report_json(report))
     else:
@@ -203,8 +203,8 @@ def _summary(report: dict, out: Path) -> None:
 
 
 def _demo(args) -> int:
-    from mission.launcher import LaunchError
-    from mission.report import PAPER_TOTAL_LENGTH_M, format_table
+    from mission.analysis.report import PAPER_TOTAL_LENGTH_M, format_table
+    from mission.backends.launcher import LaunchError
     from mission.run import RunOptions, execute_run
     from mission.scenario import ScenarioError
 

@@ -13,10 +13,10 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from mission.flight import FlightResult, Progress, fly_hunt
-from mission.plots import plot_all
-from mission.recording import write_trajectories_csv
-from mission.report import build_report, write_report_json
+from mission.analysis.plots import plot_all
+from mission.analysis.recording import write_trajectories_csv
+from mission.analysis.report import build_report, write_report_json
+from mission.hunt import FlightResult, Progress, fly_hunt
 from mission.scenario import Scenario
 
 log = logging.getLogger(__name__)
@@ -69,12 +69,12 @@ class ProgressLine:
 async def open_backend(scenario: Scenario, options: RunOptions):
     """The backend the options ask for, started (close it with ``await backend.close()``)."""
     if options.mode == "inprocess":
-        from mission.inprocess import InProcessBackend
+        from mission.backends.inprocess import InProcessBackend
 
         return InProcessBackend(
             scenario.world_description(), scenario.vehicles.homes, scenario.vehicles.params
         )
-    from mission.sitl import SitlBackend
+    from mission.backends.mavlink import SitlBackend
 
     return await SitlBackend.start(
         scenario,

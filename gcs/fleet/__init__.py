@@ -16,9 +16,9 @@ Modules (one job each):
 - :mod:`events`, :mod:`state`, :mod:`errors`, :mod:`config`, :mod:`tlog`.
 """
 
-from .commands import MavResult
 from .config import FleetConfig
 from .connection import ConnectionSpec, parse_connection, sitl_connection, sitl_connections
+from .enums import MavResult, ParamType
 from .errors import (
     CommandError,
     CommandTimeout,
@@ -41,7 +41,7 @@ from .events import (
 )
 from .fleet import Fleet
 from .frames import LocalFrame, attitude_q_ned, q_ned_from_euler
-from .params import ParamType, ParamValue
+from .params import ParamValue
 from .state import Attitude, Battery, LandedState, VehicleState
 from .vehicle import VehicleHandle
 

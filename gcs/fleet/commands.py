@@ -11,28 +11,16 @@ import asyncio
 import logging
 import math
 from collections.abc import Callable, Sequence
-from enum import IntEnum
 
 from protocol.mavlink import mavlink
 
-from .errors import CommandError, CommandTimeout, command_name
+from .enums import MavResult, command_name
+from .errors import CommandError, CommandTimeout
 
 log = logging.getLogger(__name__)
 M = mavlink
 NAN = math.nan
 MAX_IN_PROGRESS = 20  # IN_PROGRESS acks accepted per try before giving up
-
-
-class MavResult(IntEnum):
-    ACCEPTED = M.MAV_RESULT_ACCEPTED
-    TEMPORARILY_REJECTED = M.MAV_RESULT_TEMPORARILY_REJECTED
-    DENIED = M.MAV_RESULT_DENIED
-    UNSUPPORTED = M.MAV_RESULT_UNSUPPORTED
-    FAILED = M.MAV_RESULT_FAILED
-    IN_PROGRESS = M.MAV_RESULT_IN_PROGRESS
-    CANCELLED = 6  # MAV_RESULT_CANCELLED, not in this pymavlink's common.xml
-    COMMAND_LONG_ONLY = M.MAV_RESULT_COMMAND_LONG_ONLY
-    COMMAND_INT_ONLY = M.MAV_RESULT_COMMAND_INT_ONLY
 
 
 class CommandClient:

@@ -2,13 +2,7 @@
 
 from __future__ import annotations
 
-from protocol.mavlink import mavlink
-
-
-def command_name(command: int) -> str:
-    """MAV_CMD_* name of a command id (or its number if pymavlink does not know it)."""
-    entry = mavlink.enums["MAV_CMD"].get(command)
-    return entry.name if entry is not None else f"MAV_CMD {command}"
+from .enums import MavResult, command_name
 
 
 class FleetError(Exception):
@@ -31,8 +25,6 @@ class CommandError(FleetError):
     """A command was refused (result is the MavResult) or never acknowledged (result None)."""
 
     def __init__(self, sysid: int, command: int, result: int | None, detail: str = "") -> None:
-        from .commands import MavResult  # the enum lives with the command client
-
         self.sysid = sysid
         self.command = command
         self.result = MavResult(result) if result is not None else None

@@ -14,28 +14,14 @@ import math
 import struct
 from collections.abc import Callable
 from dataclasses import dataclass
-from enum import IntEnum
 
 from protocol.mavlink import mavlink
 
+from .enums import ParamType
 from .errors import ParamError
 
 log = logging.getLogger(__name__)
 M = mavlink
-
-
-class ParamType(IntEnum):
-    UINT8 = M.MAV_PARAM_TYPE_UINT8
-    INT8 = M.MAV_PARAM_TYPE_INT8
-    UINT16 = M.MAV_PARAM_TYPE_UINT16
-    INT16 = M.MAV_PARAM_TYPE_INT16
-    UINT32 = M.MAV_PARAM_TYPE_UINT32
-    INT32 = M.MAV_PARAM_TYPE_INT32
-    REAL32 = M.MAV_PARAM_TYPE_REAL32
-
-    @property
-    def is_integer(self) -> bool:
-        return self != ParamType.REAL32
 
 
 _INT_FORMATS = {

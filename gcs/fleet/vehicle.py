@@ -20,15 +20,16 @@ from protocol.px4 import FlightMode
 
 from . import frames
 from .clock import SimClock
-from .commands import CommandClient, MavResult
+from .commands import CommandClient
 from .config import FleetConfig
 from .connection import ConnectionSpec
+from .enums import MavResult, ParamType
 from .errors import CommandError, CommandTimeout, NotReady, WaitTimeout
 from .events import Connected, EventBus, LinkBack, LinkLost
 from .frames import Quaternion, Vec3
 from .link import MavlinkLink
 from .liveness import LinkWatch
-from .params import ParamClient, ParamType, ParamValue
+from .params import ParamClient, ParamValue
 from .setpoints import (
     AttitudeTarget,
     PositionTarget,

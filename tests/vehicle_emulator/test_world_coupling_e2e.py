@@ -148,7 +148,7 @@ def test_cylinder_collision_reported_and_near_pass_is_not(
     path.write_text(json.dumps(world))
     processes.start(
         "-m",
-        "mission.world_process",
+        "world_emulator.process",
         "--arena",
         arena,
         "--world-file",

@@ -19,7 +19,7 @@ pytestmark = pytest.mark.timeout(120)
 
 def scenario_file(tmp_path: Path, arena: str) -> Path:
     """Fig. 7 (a long hunt) in an arena of its own, so its processes can be told apart."""
-    src = (ROOT / "mission" / "scenarios" / "fig7.toml").read_text()
+    src = (ROOT / "mission" / "scenario" / "shipped" / "fig7.toml").read_text()
     path = tmp_path / f"{arena}.toml"
     path.write_text(src.replace('name = "fig7"', f'name = "{arena}"', 2))
     return path
@@ -36,7 +36,7 @@ def ours(arena: str) -> list[int]:
             state = (entry / "stat").read_text().rsplit(")", 1)[1].split()[0]
         except OSError:
             continue
-        ours = b"mission.world_process" in cmd or b"vehicle_emulator" in cmd
+        ours = b"world_emulator.process" in cmd or b"vehicle_emulator" in cmd
         if state != "Z" and ours and arena.encode() in cmd:
             pids.append(int(entry.name))
     return pids

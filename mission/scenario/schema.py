@@ -18,11 +18,11 @@ A scenario file (every table but ``[vehicles]`` and ``[target]`` is optional)::
     starts = [[4, 4, 5], [4, -4, 3], [-4, 4, 3], [-4, -4, 4]]  # hunt start points (z > 0)
     params = { COM_OBL_RC_ACT = 4 }                # PX4 parameters for every vehicle, default {}
 
-    [target]        # exactly mission.world's target table (static|circle|waypoints|evasive)
+    [target]        # exactly world_emulator.world's target table (static|circle|waypoints|evasive)
     motion = "static"
     position = [0, 0, 8]
 
-    [[obstacles]]   # exactly mission.world's obstacle tables (cylinder|sphere|box); default none
+    [[obstacles]]   # world_emulator.world's obstacle tables (cylinder|sphere|box); default none
     id = "pillar"
     kind = "cylinder"
     centre = [2.5, 2.5]
@@ -81,15 +81,15 @@ import numpy as np
 
 from gcs.hunt.formation import PLATONIC_SIZES, SHAPES, Formation, resolve_shape
 from gcs.hunt.obstacles import from_payload, signed_distance
-from mission.world import Bounds, WorldDescription, WorldError
 from protocol.keys import InvalidName, validate_chunk
 from protocol.payloads import Vec3
+from world_emulator.world import Bounds, WorldDescription, WorldError
 
 STRATEGIES: tuple[str, ...] = ("pso", "flocking", "sliding_mode")
 CONTROL_MODES: tuple[str, ...] = ("position", "attitude")
 VEHICLE_RADIUS_M = 0.25
 MAX_VEHICLES = 255  # MAVLink system ids 1..255
-SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
+SCENARIO_DIR = Path(__file__).resolve().parent / "shipped"
 
 _TOP_KEYS = (
     "name",
@@ -179,7 +179,7 @@ class Scenario:
     """A validated scenario. Build it with :func:`load_scenario` or :func:`scenario_from_dict`.
 
     ``target`` and ``obstacles`` are the raw (validated) world tables, as in the file;
-    ``world`` the :class:`mission.world.WorldDescription` made from them.
+    ``world`` the :class:`world_emulator.world.WorldDescription` made from them.
     """
 
     name: str
@@ -375,7 +375,7 @@ class _Reader:
 
     def numbers_in(self, value: Any, key: str) -> None:
         """In a world table (target, obstacle): every list item (at any depth) must be a real
-        number or a list (mission.world converts with float(), which would take true or
+        number or a list (world_emulator.world converts with float(), which would take true or
         "1.5"), and no value but ``planar`` may be a boolean."""
         if isinstance(value, Mapping):
             for k, v in value.items():
@@ -461,7 +461,7 @@ def _check_target_in_bounds(r: _Reader, target: Mapping[str, Any], bounds: Bound
                 raise r.fail(
                     f"target.waypoints[{i}]", f"{_fmt_point(p)} is outside the arena bounds"
                 )
-    # evasive: mission.world checks the start
+    # evasive: world_emulator.world checks the start
 
 
 def scenario_from_dict(d: Mapping[str, Any], source: str = "<scenario>") -> Scenario:

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from gcs.fleet import LinkBack, LinkLost
-from mission.flight import fly_hunt
+from mission.backends.mavlink import SitlBackend
+from mission.hunt import fly_hunt
 from mission.scenario import find_scenario, load_scenario, scenario_from_dict
-from mission.sitl import SitlBackend
 from mission.strategies import make_strategy
 
 pytestmark = pytest.mark.timeout(180)

@@ -11,7 +11,7 @@
     collisions (int), downwash_exposure_s (float), mean_tracking_error_m (float | null),
     wall_time_s (float | null)
 
-Metric definitions: :mod:`mission.metrics`. The per-vehicle downwash and collision figures
+Metric definitions: :mod:`mission.analysis.metrics`. The per-vehicle downwash and collision figures
 come from simulation truth (``hunt/<arena>/truth/vehicle/<sysid>``), passed in as a mapping
 ``sysid -> (downwash_exposure_s, collided, collisions)`` (or anything with those attributes,
 e.g. :class:`protocol.payloads.VehicleTruth`); a vehicle missing from it counts as 0 s, not
@@ -31,8 +31,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from mission.metrics import Metrics, compute_metrics
-from mission.recording import Recording
+from mission.analysis.metrics import Metrics, compute_metrics
+from mission.analysis.recording import Recording
 
 if TYPE_CHECKING:  # pragma: no cover
     from mission.scenario import Scenario
@@ -104,7 +104,7 @@ def build_report(
     metrics: Metrics | None = None,
 ) -> dict[str, Any]:
     """The report of one run (fields in the module docstring). ``metrics`` defaults to
-    :func:`mission.metrics.compute_metrics` of the recording."""
+    :func:`mission.analysis.metrics.compute_metrics` of the recording."""
     m = metrics if metrics is not None else compute_metrics(recording, scenario)
     truth = truth or {}
     vehicles = []

@@ -10,7 +10,7 @@ vehicle's flight-mode name, and the target position (3,) (NaN when unknown). Row
 Obstacles are stored as :class:`protocol.payloads.Obstacle` (the wire/world type: it carries
 an id, a velocity and the time its centre refers to), as described at ``t = 0`` by the world,
 plus the arena ``bounds`` that moving obstacles bounce in; :meth:`Recording.obstacles_at`
-gives them at any time with :func:`mission.world.obstacle_at` (exactly what the world process
+gives them at any time with :func:`world_emulator.world.obstacle_at` (exactly what the world process
 publishes). :func:`gcs.hunt.obstacles.from_payload` converts one to the planner geometry
 (signed distances, shortest paths).
 
@@ -32,8 +32,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mission.world import Bounds, obstacle_at
 from protocol.payloads import Obstacle
+from world_emulator.world import Bounds, obstacle_at
 
 if TYPE_CHECKING:  # pragma: no cover
     from mission.scenario import Scenario

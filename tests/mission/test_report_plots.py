@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from gcs.hunt.formation import Formation
-from mission.metrics import compute_metrics
-from mission.plots import plot_all
-from mission.recording import Recording
-from mission.report import (
+from mission.analysis.metrics import compute_metrics
+from mission.analysis.plots import plot_all
+from mission.analysis.recording import Recording
+from mission.analysis.report import (
     REPORT_FIELDS,
     VEHICLE_FIELDS,
     build_report,

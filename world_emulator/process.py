@@ -1,6 +1,6 @@
 """The world process: publishes the target and the obstacles over zenoh.
 
-``python -m mission.world_process --arena A --world-file world.json --zenoh-connect EP``
+``python -m world_emulator.process --arena A --world-file world.json --zenoh-connect EP``
 (``uav-hunt world`` runs the same ``main``). It
 
 - publishes the target (``hunt/<arena>/target/<id>``) every tick, at 20 Hz simulation time;
@@ -33,7 +33,6 @@ from pathlib import Path
 import numpy as np
 import zenoh
 
-from mission.world import StaticTarget, TargetState, WorldDescription, WorldError
 from protocol import keys
 from protocol.payloads import Obstacle, PayloadError, TargetSample, VehicleTruth, decode, encode
 from protocol.zenoh_session import (
@@ -45,8 +44,9 @@ from protocol.zenoh_session import (
     close_quietly,
     open_session,
 )
+from world_emulator.world import StaticTarget, TargetState, WorldDescription, WorldError
 
-log = logging.getLogger("mission.world_process" if __name__ == "__main__" else __name__)
+log = logging.getLogger("world_emulator.process" if __name__ == "__main__" else __name__)
 
 PROG = "uav-hunt world"
 RATE_HZ = 20.0

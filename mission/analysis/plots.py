@@ -22,10 +22,10 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
 from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the 3-D projection)
 
-from mission.metrics import compute_metrics, vertex_errors
-from mission.recording import Recording
-from mission.world import obstacle_at
+from mission.analysis.metrics import compute_metrics, vertex_errors
+from mission.analysis.recording import Recording
 from protocol.payloads import Obstacle
+from world_emulator.world import obstacle_at
 
 if TYPE_CHECKING:  # pragma: no cover
     from mission.scenario import Scenario

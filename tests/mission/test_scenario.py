@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from mission.scenario import (
+from mission.scenario.schema import (
     SCENARIO_DIR,
     Scenario,
     ScenarioError,
@@ -19,7 +19,7 @@ from mission.scenario import (
     sanitise_arena_name,
     scenario_from_dict,
 )
-from mission.world import Bounds, CircleTarget, StaticTarget, WorldDescription
+from world_emulator.world import Bounds, CircleTarget, StaticTarget, WorldDescription
 
 ROOT = Path(__file__).resolve().parents[2]
 FIG5_STARTS = ((4.0, 4.0, 5.0), (4.0, -4.0, 3.0), (-4.0, 4.0, 3.0), (-4.0, -4.0, 4.0))
@@ -217,7 +217,7 @@ ERRORS = [
         {"motion": "waypoints", "waypoints": [[0, 0, 5], [11, 0, 5]], "speed": 1},
         "target.waypoints[1]: [11, 0, 5] is outside the arena bounds",
     ),
-    # mission.world's errors, key prefixed
+    # world_emulator.world's errors, key prefixed
     (
         "target.motion",
         "spiral",
@@ -492,7 +492,7 @@ def test_beyond_the_paper_scenarios():
 
 def test_pyproject_ships_the_scenarios():
     data = tomllib.loads((ROOT / "pyproject.toml").read_text())
-    assert data["tool"]["setuptools"]["package-data"]["mission"] == ["scenarios/*.toml"]
+    assert data["tool"]["setuptools"]["package-data"]["mission"] == ["scenario/shipped/*.toml"]
 
 
 def test_scenario_error_is_one_line_even_for_odd_input():

@@ -14,7 +14,7 @@ import sys
 
 import pytest
 
-from mission.report import PAPER_TOTAL_LENGTH_M
+from mission.analysis.report import PAPER_TOTAL_LENGTH_M
 from mission.scenario import find_scenario, load_scenario
 from tests.conftest import ROOT
 
@@ -112,7 +112,7 @@ def test_external_and_inprocess_agree_with_sitl(tmp_path, processes):
 
 def test_bad_scenario_is_exit_2_naming_the_key(tmp_path):
     bad = tmp_path / "bad.toml"
-    src = (ROOT / "mission" / "scenarios" / "fig5.toml").read_text()
+    src = (ROOT / "mission" / "scenario" / "shipped" / "fig5.toml").read_text()
     bad.write_text(src.replace("radius = 0.3", "radius = -1"))
     r = uav_hunt("run", str(bad))
     assert r.returncode == 2

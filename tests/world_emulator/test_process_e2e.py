@@ -1,7 +1,7 @@
 """The shared picture over real zenoh on loopback, with the world as a real process.
 
 The router is hosted in the test process (protocol.zenoh_session.host_router, as the
-launcher will); world processes are ``sys.executable -m mission.world_process`` children,
+launcher will); world processes are ``sys.executable -m world_emulator.process`` children,
 always killed at the end. Every test uses its own arena.
 """
 
@@ -25,7 +25,6 @@ import pytest
 import zenoh
 
 from gcs.picture import Picture, PictureState
-from mission import world_process
 from protocol import keys
 from protocol.payloads import Obstacle, TargetSample, VehicleTruth, decode, encode
 from protocol.zenoh_session import (
@@ -39,10 +38,11 @@ from protocol.zenoh_session import (
     open_session,
 )
 from vehicle_emulator.world_link import WorldLink
+from world_emulator import process as world_process
 
 pytestmark = pytest.mark.timeout(60)
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 _arenas = itertools.count()
 
 CIRCLE_WORLD = {
@@ -108,7 +108,7 @@ class WorldProcess:
             [
                 sys.executable,
                 "-m",
-                "mission.world_process",
+                "world_emulator.process",
                 "--arena",
                 arena,
                 "--world-file",

@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from mission.world import (
+from protocol.payloads import Obstacle
+from world_emulator.world import (
     Bounds,
     CircleTarget,
     EvasiveTarget,
@@ -18,7 +19,6 @@ from mission.world import (
     WorldError,
     obstacle_at,
 )
-from protocol.payloads import Obstacle
 
 DT = 0.05
 

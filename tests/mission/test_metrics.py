@@ -10,8 +10,8 @@ import pytest
 
 from gcs.hunt.formation import Formation
 from gcs.hunt.obstacles import from_payload
-from mission.metrics import compute_metrics, path_lengths, vertex_errors
-from mission.recording import (
+from mission.analysis.metrics import compute_metrics, path_lengths, vertex_errors
+from mission.analysis.recording import (
     CSV_COLUMNS,
     Recording,
     read_trajectories_csv,

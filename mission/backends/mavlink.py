@@ -20,11 +20,11 @@ import numpy as np
 import zenoh
 
 from gcs.fleet import Fleet, WaitTimeout
+from gcs.hunt.controller import AttitudeCommand, Command, PositionCommand
 from gcs.hunt.strategy import HunterState
 from gcs.hunt.strategy import TargetState as HuntTarget
-from gcs.hunt_controller import AttitudeCommand, Command, PositionCommand
 from gcs.picture import Picture
-from mission.launcher import Launcher, LaunchError
+from mission.backends.launcher import Launcher, LaunchError
 from mission.scenario import Scenario
 from protocol import keys
 from protocol.mavlink import mavlink

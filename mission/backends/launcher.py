@@ -113,7 +113,7 @@ class Launcher:
             "world",
             [
                 "-m",
-                "mission.world_process",
+                "world_emulator.process",
                 "--arena",
                 self.arena,
                 "--world-file",

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gcs.hunt.controller import ControlMode, HuntController, PositionCommand, hunt_obstacles
 from gcs.hunt.strategy import Strategy
-from gcs.hunt_controller import ControlMode, HuntController, PositionCommand, hunt_obstacles
-from mission.recording import Recording
+from mission.analysis.recording import Recording
 from mission.scenario import Scenario
 from mission.strategies import make_strategy
 
@@ -47,7 +47,7 @@ class FlightResult:
 
 
 class CaptureMonitor:
-    """Online capture: all within radius of their vertices for hold_s (as mission.metrics)."""
+    """Online capture: all within radius of their vertices for hold_s (as in metrics)."""
 
     def __init__(self, radius: float, hold_s: float) -> None:
         self.radius, self.hold_s = radius, hold_s

@@ -18,10 +18,9 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from gcs.hunt.controller import AttitudeCommand, Command, PositionCommand
 from gcs.hunt.strategy import HunterState
 from gcs.hunt.strategy import TargetState as HuntTarget
-from gcs.hunt_controller import AttitudeCommand, Command, PositionCommand
-from mission.world import TargetState, WorldDescription
 from protocol.payloads import Obstacle, VehicleTruth
 from protocol.px4 import FlightMode, MainMode
 from vehicle_emulator.commander import ACCEPTED
@@ -31,6 +30,7 @@ from vehicle_emulator.params import ParamStore
 from vehicle_emulator.vehicle import VehicleModel
 from vehicle_emulator.world_coupling import WorldCoupling
 from vehicle_emulator.world_link import WorldView
+from world_emulator.world import TargetState, WorldDescription
 
 log = logging.getLogger(__name__)
 

@@ -1,4 +1,5 @@
-"""Metrics of a run, pure: a :class:`mission.recording.Recording` and its Scenario in, numbers out.
+"""Metrics of a run, pure: a :class:`~mission.analysis.recording.Recording` and its
+Scenario in, numbers out.
 
 Only frames inside the hunt window (``Recording.hunt_mask``: from ``hunt_start_t``, after
 the vehicles reached their starts, to ``hunt_end_t``) count. Definitions:
@@ -52,8 +53,8 @@ from gcs.hunt.obstacles import (
     shortest_path_around_cylinders,
     signed_distance,
 )
-from mission.recording import Recording
-from mission.world import obstacle_at
+from mission.analysis.recording import Recording
+from world_emulator.world import obstacle_at
 
 if TYPE_CHECKING:  # pragma: no cover
     from mission.scenario import Scenario
