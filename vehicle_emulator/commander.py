@@ -29,8 +29,6 @@ UNSUPPORTED = mavlink.MAV_RESULT_UNSUPPORTED
 FAILED = mavlink.MAV_RESULT_FAILED
 
 FORCE_DISARM_MAGIC = 21196
-OFFBOARD_MIN_RATE_HZ = 2.0
-OFFBOARD_MIN_STREAM_S = 1.0
 
 NAN = math.nan
 
@@ -59,21 +57,35 @@ Demand = TrajectorySetpoint | AttitudeSetpoint | RatesSetpoint | Idle | MotorsOf
 
 @dataclass
 class OffboardStream:
-    """Tracks whether an offboard setpoint stream is alive and old enough (PX4 rules)."""
+    """The offboard signal as PX4's commander sees it: the last setpoint and when it came.
 
-    started: float = -math.inf
+    PX4 (health_and_arming_checks/checks/offboardCheck.cpp) calls the signal present
+    while the newest setpoint is younger than COM_OF_LOSS_T and the estimate it needs
+    (local position for position setpoints, local velocity for velocity or
+    acceleration ones) is valid. There is no rate or stream-age gate: a single
+    setpoint just before the switch is enough, as MAVSDK's examples rely on.
+    """
+
     last: float = -math.inf
     setpoint: TrajectorySetpoint | AttitudeSetpoint | RatesSetpoint | None = None
 
     def receive(self, now: float, sp: TrajectorySetpoint | AttitudeSetpoint | RatesSetpoint):
-        if now - self.last > 1.0 / OFFBOARD_MIN_RATE_HZ:
-            self.started = now  # a gap longer than 0.5 s starts a new stream
         self.last = now
         self.setpoint = sp
 
-    def ready(self, now: float) -> bool:
-        fresh = now - self.last <= 1.0 / OFFBOARD_MIN_RATE_HZ
-        return fresh and (now - self.started) > OFFBOARD_MIN_STREAM_S
+    def available(
+        self, now: float, timeout: float, position_valid: bool = True, velocity_valid: bool = True
+    ) -> bool:
+        if self.lost(now, timeout) or self.setpoint is None:
+            return False
+        sp = self.setpoint
+        if isinstance(sp, TrajectorySetpoint):
+            if any(math.isfinite(c) for c in sp.position) and not position_valid:
+                return False
+            moving = any(math.isfinite(c) for c in sp.velocity + sp.acceleration)
+            if moving and not velocity_valid:
+                return False
+        return True
 
     def lost(self, now: float, timeout: float) -> bool:
         return now - self.last > timeout
@@ -91,6 +103,8 @@ class Commander:
     home_yaw: float = 0.0
     offboard: OffboardStream = field(default_factory=OffboardStream)
     events: list[tuple[int, str]] = field(default_factory=list)
+    position_valid: bool = True  # local position estimate (always, until GPS loss exists)
+    velocity_valid: bool = True
     _hold_target: Vec3 = (0.0, 0.0, 0.0)
     _hold_yaw: float = 0.0
     _takeoff_target: Vec3 = (0.0, 0.0, -2.5)
@@ -120,7 +134,7 @@ class Commander:
         if self.terminated:
             self.say(mavlink.MAV_SEVERITY_CRITICAL, "Arming denied: flight terminated")
             return TEMPORARILY_REJECTED
-        if self.mode == FlightMode.OFFBOARD and not self.offboard.ready(now):
+        if self.mode == FlightMode.OFFBOARD and not self.offboard_available(now):
             self.say(mavlink.MAV_SEVERITY_CRITICAL, "Arming denied: no offboard signal")
             return TEMPORARILY_REJECTED
         if self.mode not in (FlightMode.HOLD, FlightMode.TAKEOFF, FlightMode.OFFBOARD):
@@ -214,7 +228,10 @@ class Commander:
             self._set_mode(wanted, now, state)
             return ACCEPTED
         if main == MainMode.OFFBOARD:
-            if not self.offboard.ready(now):
+            # PX4 (UserModeIntention::change) always takes a mode change while disarmed and
+            # keeps it as the user's intent; arming then checks the signal. Armed, the
+            # offboard signal must be present now.
+            if self.armed and not self.offboard_available(now):
                 self.say(
                     mavlink.MAV_SEVERITY_CRITICAL,
                     "Switching to Offboard denied: no offboard signal",
@@ -244,6 +261,12 @@ class Commander:
         self.terminated = True
         self.armed = False
         self.say(mavlink.MAV_SEVERITY_CRITICAL, why)
+
+    def offboard_available(self, now: float) -> bool:
+        """PX4's offboard mode requirement: a recent setpoint of a kind the estimate supports."""
+        return self.offboard.available(
+            now, self.params["COM_OF_LOSS_T"], self.position_valid, self.velocity_valid
+        )
 
     # ---- mode bookkeeping --------------------------------------------------
     def _set_mode(self, mode: FlightMode, now: float, state: RigidBodyState) -> None:

@@ -73,23 +73,51 @@ def test_position_step_settles_within_bounds():
     assert math.dist(final, (3.0, 0.0, -2.5)) < 0.2
 
 
-def test_offboard_needs_a_stream_older_than_one_second():
+def test_one_setpoint_just_before_the_switch_is_enough():
+    """MAVSDK's examples: set_position_ned once, then offboard.start() at once (PX4 accepts)."""
     v = VehicleModel()
     fly_to_hover(v)
-    sp = TrajectorySetpoint((0.0, 0.0, -2.5))
+    sp = TrajectorySetpoint((2.0, 1.0, -4.0), yaw=0.0)
     assert v.commander.set_mode(MainMode.OFFBOARD, 0, v.state, v.now) == TEMPORARILY_REJECTED
-    run(v, 0.6, sp)  # 0.6 s of stream: still too young
+    v.offboard_setpoint(sp)
+    assert v.commander.set_mode(MainMode.OFFBOARD, 0, v.state, v.now) == ACCEPTED
+    trace = run(v, 8.0, sp, every=int(0.05 / STEP_S))  # MAVSDK then repeats it at 20 Hz
+    assert math.dist(trace[-1], (2.0, 1.0, -4.0)) < 0.2
+
+
+def test_setpoint_older_than_com_of_loss_t_is_no_signal():
+    v = VehicleModel()
+    v.set_param("COM_OF_LOSS_T", 0.5)
+    fly_to_hover(v)
+    v.offboard_setpoint(TrajectorySetpoint((0.0, 0.0, -2.5)))
+    run(v, 0.6)
     assert v.commander.set_mode(MainMode.OFFBOARD, 0, v.state, v.now) == TEMPORARILY_REJECTED
-    run(v, 0.6, sp)
+    assert v.commander.mode == FlightMode.HOLD
+
+
+def test_position_setpoint_needs_a_valid_local_position():
+    v = VehicleModel()
+    fly_to_hover(v)
+    v.commander.position_valid = False
+    v.offboard_setpoint(TrajectorySetpoint((0.0, 0.0, -2.5)))
+    assert v.commander.set_mode(MainMode.OFFBOARD, 0, v.state, v.now) == TEMPORARILY_REJECTED
+    v.offboard_setpoint(TrajectorySetpoint(velocity=(0.0, 0.0, 0.0)))  # needs velocity only
     assert v.commander.set_mode(MainMode.OFFBOARD, 0, v.state, v.now) == ACCEPTED
 
 
-def test_slow_stream_below_two_hz_is_not_a_stream():
+def test_offboard_chosen_while_disarmed_flies_once_armed():
     v = VehicleModel()
-    fly_to_hover(v)
-    sp = TrajectorySetpoint((0.0, 0.0, -2.5))
-    run(v, 3.0, sp, every=int(0.6 / STEP_S))  # 1.7 Hz
-    assert v.commander.set_mode(MainMode.OFFBOARD, 0, v.state, v.now) == TEMPORARILY_REJECTED
+    # PX4 keeps the mode intent while disarmed, signal or not; arming checks the signal.
+    assert v.commander.set_mode(MainMode.OFFBOARD, 0, v.state, v.now) == ACCEPTED
+    assert v.commander.mode == FlightMode.OFFBOARD
+    assert v.commander.arm(v.state, v.now) == TEMPORARILY_REJECTED
+    sp = TrajectorySetpoint((0.0, 0.0, -3.0), yaw=0.0)
+    v.offboard_setpoint(sp)
+    assert v.commander.arm(v.state, v.now) == ACCEPTED
+    assert v.commander.mode == FlightMode.OFFBOARD
+    trace = run(v, 8.0, sp, every=int(0.05 / STEP_S))
+    assert v.commander.mode == FlightMode.OFFBOARD
+    assert -trace[-1][2] == pytest.approx(3.0, abs=0.1)
 
 
 def test_land_then_auto_disarm_after_com_disarm_land():
