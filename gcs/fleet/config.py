@@ -6,6 +6,11 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from protocol.constants import (
+    ATTITUDE_SETPOINT_RATE_HZ,
+    POSITION_SETPOINT_RATE_HZ,
+    check_speed_factor,
+)
 from protocol.geodesy import GeoOrigin
 from protocol.mavlink import mavlink
 from protocol.px4 import DEFAULT_ORIGIN
@@ -21,8 +26,8 @@ class FleetConfig:
     gcs_compid: int = M.MAV_COMP_ID_MISSIONPLANNER  # 190
     target_compid: int = M.MAV_COMP_ID_AUTOPILOT1
     tlog_dir: Path | None = None
-    position_rate_hz: float = 20.0  # simulation Hz
-    attitude_rate_hz: float = 50.0  # simulation Hz
+    position_rate_hz: float = POSITION_SETPOINT_RATE_HZ  # simulation Hz
+    attitude_rate_hz: float = ATTITUDE_SETPOINT_RATE_HZ  # simulation Hz
     heartbeat_rate_hz: float = 1.0  # simulation Hz
     link_timeout_s: float = 3.0  # simulation s without heartbeat -> lost
     command_timeout_s: float = 0.5  # wall s per try
@@ -34,8 +39,11 @@ class FleetConfig:
     def __post_init__(self) -> None:
         if not 1 <= self.gcs_sysid <= 255:
             raise ValueError(f"gcs_sysid must be 1..255, got {self.gcs_sysid}")
+        try:
+            check_speed_factor(self.speed_factor)
+        except ValueError as exc:
+            raise ValueError(f"speed_factor {exc}") from None
         for name in (
-            "speed_factor",
             "position_rate_hz",
             "attitude_rate_hz",
             "heartbeat_rate_hz",

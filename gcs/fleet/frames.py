@@ -13,8 +13,15 @@ minus origin.alt:
     world_z = up0 - z_ned          z_ned = up0 - world_z
 
 Vectors (velocity, acceleration) only swap and flip axes: (e, n, u) = (y, x, -z).
-Yaw: yaw_enu = pi/2 - yaw_ned (wrapped to [-pi, pi]), and back the same way.
-Nothing else in the ground station converts frames.
+Yaw: yaw_enu = pi/2 - yaw_ned (wrapped to [-pi, pi)), and back the same way.
+
+The formulas live in :mod:`protocol.frames` (the one module every package
+uses); this module is where the ground station applies them: the MAVLink
+boundary, the only place in the GCS where a vehicle's local NED meets the
+world ENU. What it adds is the boundary's own knowledge: where each local
+origin sits (LocalFrame, from GPS_GLOBAL_ORIGIN or HOME_POSITION) and the
+geodetic world origin. The names below (``*_to_world``, ``*_to_local``) are
+the boundary's words for protocol.frames' functions, not copies of them.
 """
 
 from __future__ import annotations
@@ -22,10 +29,22 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from protocol.frames import (
+    Quat,
+    Vec3,
+    attitude_quat_ned,
+    enu_to_ned,
+    ned_to_enu,
+    point_enu_to_ned,
+    point_ned_to_enu,
+    quat_from_euler,
+    wrap_pi,
+    yaw_enu_to_ned,
+    yaw_ned_to_enu,
+)
 from protocol.geodesy import GeoOrigin
 
-Vec3 = tuple[float, float, float]
-Quaternion = tuple[float, float, float, float]  # w, x, y, z
+Quaternion = Quat  # w, x, y, z
 
 
 @dataclass(frozen=True)
@@ -55,39 +74,26 @@ class LocalFrame:
         # Local origin = home minus its local offset; z is down, so the origin is z higher.
         return cls(east - y, north - x, alt_m + z - world.alt_m, "HOME_POSITION")
 
+    @property
+    def origin_enu(self) -> Vec3:
+        """The local origin as a world ENU point."""
+        return (self.east, self.north, self.up)
+
     def position_to_world(self, ned: Vec3) -> Vec3:
-        x, y, z = ned
-        return (self.east + y, self.north + x, self.up - z)
+        return point_ned_to_enu(ned, self.origin_enu)
 
     def position_to_local(self, enu: Vec3) -> Vec3:
-        e, n, u = enu
-        return (n - self.north, e - self.east, self.up - u)
+        return point_enu_to_ned(enu, self.origin_enu)
 
     def distance_to(self, other: LocalFrame) -> float:
-        return math.dist((self.east, self.north, self.up), (other.east, other.north, other.up))
+        return math.dist(self.origin_enu, other.origin_enu)
 
 
-def vector_to_world(ned: Vec3) -> Vec3:
-    """A free vector (velocity, acceleration) from NED to ENU."""
-    return (ned[1], ned[0], -ned[2])
-
-
-def vector_to_local(enu: Vec3) -> Vec3:
-    """A free vector from ENU to NED."""
-    return (enu[1], enu[0], -enu[2])
-
-
-def wrap_pi(angle: float) -> float:
-    return math.remainder(angle, 2.0 * math.pi)
-
-
-def yaw_to_world(yaw_ned: float) -> float:
-    """Heading clockwise from north -> angle counter-clockwise from east."""
-    return wrap_pi(math.pi / 2.0 - yaw_ned)
-
-
-def yaw_to_local(yaw_enu: float) -> float:
-    return wrap_pi(math.pi / 2.0 - yaw_enu)
+# Free vectors (velocity, acceleration) and headings across the boundary.
+vector_to_world = ned_to_enu
+vector_to_local = enu_to_ned
+yaw_to_world = yaw_ned_to_enu
+yaw_to_local = yaw_enu_to_ned
 
 
 def world_to_global(world: GeoOrigin, enu: Vec3) -> tuple[float, float, float]:
@@ -101,19 +107,22 @@ def global_to_world(world: GeoOrigin, lat_deg: float, lon_deg: float, alt_m: flo
     return (east, north, alt_m - world.alt_m)
 
 
-def q_ned_from_euler(roll: float, pitch: float, yaw_ned: float) -> Quaternion:
-    """Attitude quaternion (w, x, y, z) of body FRD in NED from ZYX Euler angles."""
-    cr, sr = math.cos(roll / 2.0), math.sin(roll / 2.0)
-    cp, sp = math.cos(pitch / 2.0), math.sin(pitch / 2.0)
-    cy, sy = math.cos(yaw_ned / 2.0), math.sin(yaw_ned / 2.0)
-    return (
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    )
+# SET_ATTITUDE_TARGET quaternions: from NED Euler angles, or from roll, pitch and a
+# world ENU heading.
+q_ned_from_euler = quat_from_euler
+attitude_q_ned = attitude_quat_ned
 
-
-def attitude_q_ned(roll: float, pitch: float, yaw_enu: float) -> Quaternion:
-    """SET_ATTITUDE_TARGET quaternion from roll, pitch (body FRD) and a world ENU heading."""
-    return q_ned_from_euler(roll, pitch, yaw_to_local(yaw_enu))
+__all__ = [
+    "LocalFrame",
+    "Quaternion",
+    "Vec3",
+    "attitude_q_ned",
+    "global_to_world",
+    "q_ned_from_euler",
+    "vector_to_local",
+    "vector_to_world",
+    "world_to_global",
+    "wrap_pi",
+    "yaw_to_local",
+    "yaw_to_world",
+]
