@@ -2,8 +2,11 @@
 
 Arrays in, arrays out: no I/O, no clocks, randomness only from a passed
 ``numpy.random.Generator``. World frame ENU (x east, y north, z up), SI units,
-radians. Frame conversion to NED happens only in
-:func:`gcs.hunt.cascade_pi.enu_accel_to_attitude_ned`, the MAVLink boundary.
+radians. Nothing here converts positions or velocities to a vehicle's NED:
+the MAVLink boundary (:mod:`gcs.fleet.frames`) does that. The one NED output
+is the attitude set-point of :func:`gcs.hunt.cascade_pi.enu_accel_to_attitude_ned`
+(SET_ATTITUDE_TARGET's quaternion is NED by definition), built with the
+formulas of :mod:`protocol.frames`, the one module every package uses.
 
 Modules (one job each):
 

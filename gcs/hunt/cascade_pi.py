@@ -34,7 +34,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-GRAVITY = 9.80665
+from protocol.constants import STANDARD_GRAVITY
+from protocol.frames import (
+    enu_to_ned_array,
+    ned_to_enu_array,
+    quat_from_euler_array,
+    quat_rotate_array,
+    yaw_enu_to_ned_array,
+)
 
 
 @dataclass(frozen=True)
@@ -58,7 +65,7 @@ class ThrustLimits:
     thr_max: float = 0.9
     tilt_max: float = float(np.deg2rad(35.0))  # rad, from vertical
     i_max_accel: float = 2.0  # m/s^2, authority of the integral term per axis
-    gravity: float = GRAVITY
+    gravity: float = STANDARD_GRAVITY
 
     def __post_init__(self) -> None:
         if not 0.0 < self.thr_min < self.hover_thrust < self.thr_max <= 1.0:
@@ -166,32 +173,6 @@ def cascade_pi(
     return a_new, PIState(i_next)
 
 
-def _quat_from_matrix(r: np.ndarray) -> np.ndarray:
-    """Quaternion (w, x, y, z), w >= 0, of rotation matrices (..., 3, 3)."""
-    r00, r11, r22 = r[..., 0, 0], r[..., 1, 1], r[..., 2, 2]
-    w = 0.5 * np.sqrt(np.maximum(1.0 + r00 + r11 + r22, 0.0))
-    x = 0.5 * np.sqrt(np.maximum(1.0 + r00 - r11 - r22, 0.0))
-    y = 0.5 * np.sqrt(np.maximum(1.0 - r00 + r11 - r22, 0.0))
-    z = 0.5 * np.sqrt(np.maximum(1.0 - r00 - r11 + r22, 0.0))
-    x = np.copysign(x, r[..., 2, 1] - r[..., 1, 2])
-    y = np.copysign(y, r[..., 0, 2] - r[..., 2, 0])
-    z = np.copysign(z, r[..., 1, 0] - r[..., 0, 1])
-    q = np.stack([w, x, y, z], axis=-1)
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
-
-
-def enu_to_ned(v: np.ndarray) -> np.ndarray:
-    """ENU vector(s) (..., 3) to NED: (n, e, d) = (y, x, -z)."""
-    v = np.asarray(v, dtype=float)
-    return np.stack([v[..., 1], v[..., 0], -v[..., 2]], axis=-1)
-
-
-def yaw_enu_to_ned(yaw_enu: np.ndarray | float) -> np.ndarray:
-    """ENU yaw (from east, counter-clockwise) to NED yaw (from north, clockwise), wrapped."""
-    y = np.pi / 2 - np.asarray(yaw_enu, dtype=float)
-    return (y + np.pi) % (2 * np.pi) - np.pi
-
-
 def enu_accel_to_attitude_ned(
     accel_enu: np.ndarray,
     yaw_enu: np.ndarray | float,
@@ -199,43 +180,42 @@ def enu_accel_to_attitude_ned(
 ) -> AttitudeTarget:
     """Map a commanded ENU acceleration and ENU yaw to a NED/FRD attitude set-point.
 
-    Frames: ENU world (x east, y north, z up) to NED world (x north, y east,
-    z down) by ``(n, e, d) = (y, x, -z)``; ENU yaw ``psi`` to NED yaw
-    ``pi/2 - psi``. The specific thrust ``f = a + g e_z`` (ENU, limited by
-    :func:`limit_accel`) points along the body's -z (FRD), i.e. body z in NED
-    is ``-f_ned / |f|``; body x is the heading direction projected
-    perpendicular to body z (PX4's bodyz-to-attitude). The quaternion rotates
-    body FRD vectors into NED, as SET_ATTITUDE_TARGET expects. Collective
+    Frames (formulas from :mod:`protocol.frames`): ENU world (x east, y north,
+    z up) to NED world (x north, y east, z down) by ``(n, e, d) = (y, x, -z)``;
+    ENU yaw ``psi`` to NED yaw ``pi/2 - psi``. The specific thrust
+    ``f = a + g e_z`` (ENU, limited by :func:`limit_accel`) points along the
+    body's -z (FRD), i.e. body z in NED is ``-f_ned / |f|``; body x is the
+    heading direction projected perpendicular to body z (PX4's
+    bodyz-to-attitude). The quaternion rotates body FRD vectors into NED, as
+    SET_ATTITUDE_TARGET expects, with w >= 0; it is built from the ZYX Euler
+    angles of that body frame (no gimbal lock: the tilt stays below
+    ``tilt_max`` < 90 deg). Collective
     thrust is ``|f| * hover_thrust / g`` clamped to ``[thr_min, thr_max]``.
     """
     a_lim, _ = limit_accel(accel_enu, limits)
     f_enu = a_lim + np.array([0.0, 0.0, limits.gravity])
-    f_ned = enu_to_ned(f_enu)
+    f_ned = enu_to_ned_array(f_enu)
     f_norm = np.linalg.norm(f_ned, axis=-1)
     z_b = -f_ned / f_norm[..., None]
-    psi = np.broadcast_to(yaw_enu_to_ned(yaw_enu), f_norm.shape)
+    psi = np.broadcast_to(yaw_enu_to_ned_array(yaw_enu), f_norm.shape)
     y_c = np.stack([-np.sin(psi), np.cos(psi), np.zeros_like(psi)], axis=-1)
     x_b = np.cross(y_c, z_b)
     x_b /= np.linalg.norm(x_b, axis=-1, keepdims=True)
     y_b = np.cross(z_b, x_b)
     rot = np.stack([x_b, y_b, z_b], axis=-1)  # columns: body axes in NED
-    q = _quat_from_matrix(rot)
     thrust = np.clip(f_norm * limits.hover_thrust / limits.gravity, limits.thr_min,
                      limits.thr_max)
     roll = np.arctan2(rot[..., 2, 1], rot[..., 2, 2])
     pitch = np.arcsin(np.clip(-rot[..., 2, 0], -1.0, 1.0))
     yaw = np.arctan2(rot[..., 1, 0], rot[..., 0, 0])
+    q = quat_from_euler_array(roll, pitch, yaw)
+    q = np.where(q[..., :1] < 0.0, -q, q)
     return AttitudeTarget(q=q, thrust=thrust, roll=roll, pitch=pitch, yaw=yaw, accel=a_lim)
 
 
 def quat_to_thrust_axis_enu(q: np.ndarray) -> np.ndarray:
     """The body thrust axis (FRD -z) in ENU for quaternions (..., 4) (w, x, y, z) FRD->NED."""
-    q = np.asarray(q, dtype=float)
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    # third column of the rotation matrix: body z in NED
-    bz = np.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], axis=-1)
-    up_ned = -bz
-    return np.stack([up_ned[..., 1], up_ned[..., 0], -up_ned[..., 2]], axis=-1)
+    return ned_to_enu_array(quat_rotate_array(q, np.array([0.0, 0.0, -1.0])))
 
 
 def position_control(

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from protocol.constants import VEHICLE_RADIUS_M
 from protocol.payloads import Obstacle as ObstaclePayload
 
 
@@ -77,7 +78,6 @@ class Box:
 
 Obstacle = Cylinder | Sphere | Box
 
-DEFAULT_VEHICLE_RADIUS = 0.25
 DEFAULT_MARGIN = 0.4  # m: room for the tracking error of a vehicle flying the path at speed
 
 
@@ -103,7 +103,7 @@ def inflated(obstacle: Obstacle, amount: float) -> Obstacle:
 
 def inflate_all(
     obstacles: Sequence[Obstacle],
-    vehicle_radius: float = DEFAULT_VEHICLE_RADIUS,
+    vehicle_radius: float = VEHICLE_RADIUS_M,
     margin: float = DEFAULT_MARGIN,
 ) -> tuple[Obstacle, ...]:
     """All obstacles inflated by ``vehicle_radius + margin``."""

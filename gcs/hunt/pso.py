@@ -42,11 +42,11 @@ from scipy.interpolate import CubicSpline
 
 from gcs.hunt.obstacles import (
     DEFAULT_MARGIN,
-    DEFAULT_VEHICLE_RADIUS,
     Obstacle,
     inflate_all,
     penetration,
 )
+from protocol.constants import VEHICLE_RADIUS_M
 
 
 @lru_cache(maxsize=32)
@@ -88,7 +88,7 @@ class PSOParams:
     min_init_spread: float = 0.5  # m, floor of that spread
     tol: float = 1e-3  # m, improvement below this counts as stalled
     patience: int = 10  # stalled iterations (with a feasible best) before stopping
-    vehicle_radius: float = DEFAULT_VEHICLE_RADIUS  # m, obstacle inflation
+    vehicle_radius: float = VEHICLE_RADIUS_M  # m, obstacle inflation
     safety_margin: float = DEFAULT_MARGIN  # m, extra obstacle inflation
     seed_straight: bool = True
     skip_feasible_straight: bool = True

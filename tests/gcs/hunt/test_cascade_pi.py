@@ -5,7 +5,6 @@ import pytest
 
 from gcs.hunt.cascade_pi import (
     DEFAULT_GAINS,
-    GRAVITY,
     PIGains,
     PIState,
     ThrustLimits,
@@ -14,8 +13,9 @@ from gcs.hunt.cascade_pi import (
     limit_accel,
     position_control,
     quat_to_thrust_axis_enu,
-    yaw_enu_to_ned,
 )
+from protocol.constants import STANDARD_GRAVITY as GRAVITY
+from protocol.frames import yaw_enu_to_ned_array as yaw_enu_to_ned
 
 LIM = ThrustLimits()
 DT = 0.02
