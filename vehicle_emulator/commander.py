@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from protocol.mavlink import mavlink
 from protocol.px4 import AutoSubMode, FlightMode, MainMode
 
-from .control import AttitudeSetpoint, RatesSetpoint, TrajectorySetpoint
+from .control import AttitudeSetpoint, RatesSetpoint, TrajectorySetpoint, land_descent_speed
 from .dynamics import RigidBodyState
 from .params import ParamStore
 from .rotation import Vec3
@@ -433,7 +433,7 @@ class Commander:
                 (tgt[0], tgt[1], NAN), (NAN, NAN, vz), yaw=self._hold_yaw
             ), True
         if mode == FlightMode.LAND or (mode == FlightMode.RTL and self._rtl_phase == "land"):
-            return (Idle() if self.landed else self._land_setpoint()), True
+            return (Idle() if self.landed else self._land_setpoint(state)), True
         if mode == FlightMode.RTL:
             return self._rtl_setpoint(state), True
         # HOLD (and anything else): hold a point; on the ground, idle.
@@ -449,10 +449,11 @@ class Commander:
     def _hold_setpoint(self) -> TrajectorySetpoint:
         return TrajectorySetpoint(self._hold_target, yaw=self._hold_yaw)
 
-    def _land_setpoint(self) -> TrajectorySetpoint:
+    def _land_setpoint(self, state: RigidBodyState) -> TrajectorySetpoint:
+        height = self.home[2] - state.position[2]
         return TrajectorySetpoint(
             (self._land_xy[0], self._land_xy[1], NAN),
-            (NAN, NAN, self.params["MPC_LAND_SPEED"]),
+            (NAN, NAN, land_descent_speed(height, self.params)),
             yaw=self._hold_yaw,
         )
 
@@ -475,7 +476,7 @@ class Commander:
                 self._land_xy = (tx, ty)
                 self.say(mavlink.MAV_SEVERITY_INFO, "RTL: land")
             return TrajectorySetpoint((tx, ty, tz), yaw=self._hold_yaw)
-        return self._land_setpoint()
+        return self._land_setpoint(state)
 
 
 _MODE_NAMES = {

@@ -36,6 +36,19 @@ def _finite(v: float) -> bool:
     return v == v and v not in (math.inf, -math.inf)
 
 
+def land_descent_speed(height: float, p: ParamStore) -> float:
+    """Auto-land descent speed at ``height`` m above home, as PX4's FlightTaskAuto:
+    MPC_Z_V_AUTO_DN above MPC_LAND_ALT1, MPC_LAND_SPEED below MPC_LAND_ALT2, linear in
+    between (math::gradual). Without a distance sensor PX4 measures height above home."""
+    low, high = p["MPC_LAND_ALT2"], p["MPC_LAND_ALT1"]
+    slow, fast = p["MPC_LAND_SPEED"], p["MPC_Z_V_AUTO_DN"]
+    if height <= low:
+        return slow
+    if height >= high:
+        return fast
+    return slow + (fast - slow) * (height - low) / (high - low)
+
+
 @dataclass(frozen=True)
 class TrajectorySetpoint:
     """PX4 trajectory_setpoint: NaN components are not controlled."""

@@ -170,3 +170,27 @@ def test_rtl_returns_home_and_lands():
     assert not v.commander.armed
     assert math.hypot(*v.state.position[:2]) < 0.3
     assert peak == pytest.approx(4.0, abs=0.3)
+
+
+def test_land_descends_fast_high_and_slow_near_the_ground():
+    """PX4: MPC_Z_V_AUTO_DN above MPC_LAND_ALT1, MPC_LAND_SPEED below MPC_LAND_ALT2, linear between."""
+    v = VehicleModel()
+    assert v.commander.arm(v.state, v.now) == ACCEPTED
+    assert v.commander.takeoff(v.state, v.now, 15.0, 0.0) == ACCEPTED
+    run(v, 16.0)
+    assert -v.state.position[2] == pytest.approx(15.0, abs=0.1)
+    assert v.commander.land(v.state, v.now) == ACCEPTED
+    commanded: dict[float, float] = {}
+    flown: dict[float, float] = {}
+    marks = [12.0, 7.5, 6.0, 3.0, 1.0]
+    while v.commander.armed and not v.commander.landed and v.now < 60.0:
+        v.step()
+        height = -v.state.position[2]
+        if marks and height <= marks[0]:
+            demand, _ = v.commander.demand(v.state)
+            commanded[marks[0]] = demand.velocity[2]
+            flown[marks.pop(0)] = v.state.velocity[2]
+    assert commanded == pytest.approx({12.0: 1.5, 7.5: 1.1, 6.0: 0.86, 3.0: 0.7, 1.0: 0.7}, abs=0.01)
+    # The velocity loop follows within a tenth of a metre per second (it lags the ramp).
+    assert flown == pytest.approx(commanded, abs=0.1)
+    assert flown[3.0] == pytest.approx(0.7, abs=0.02)
