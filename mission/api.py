@@ -16,7 +16,9 @@
 ``mode`` is "sitl" (vehicle processes, the default), "inprocess" or "external"
 (vehicles already running; ``connections`` as for the Fleet). Leaving the block
 stops every process; after a hunt, the report, trajectories and plots are
-written to ``out_dir`` and ``m.report`` holds the report.
+written to ``out_dir`` and ``m.report`` holds the report. The speed policy of
+``uav-hunt run`` applies (attitude control over MAVLink is capped at speed 2
+unless ``speed`` is given); ``m.warning`` says when it did.
 """
 
 from __future__ import annotations
@@ -25,13 +27,18 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from gcs.hunt.strategy import Strategy
+from gcs.hunt.controller import ControlMode
+from gcs.hunt.strategy import HunterState, Strategy
+from mission.backends.contract import RUN_MODES, Backend, RunMode
+from mission.errors import UserError
 from mission.hunt import TAKEOFF_ALTITUDE_M, HuntMission, Progress
-from mission.run import RunOptions, open_backend, truth_summary, write_outputs
+from mission.run import RunOptions, open_backend, speed_policy, truth_summary, write_outputs
 from mission.scenario import Scenario, find_scenario, load_scenario
 
 
 class MissionSession:
+    """A scenario's backend, opened for a script: its phases one call at a time."""
+
     def __init__(
         self,
         scenario: Scenario,
@@ -43,15 +50,28 @@ class MissionSession:
         self.options = options
         self._on_progress = on_progress
         self._strategy = strategy
-        self.backend = None
-        self.mission: HuntMission | None = None
+        self._backend: Backend | None = None
+        self._mission: HuntMission | None = None
         self.report: dict[str, Any] | None = None
+        self.warning: str | None = None
+
+    @property
+    def backend(self) -> Backend:
+        if self._backend is None:
+            raise RuntimeError("use the session inside `async with`")
+        return self._backend
+
+    @property
+    def mission(self) -> HuntMission:
+        if self._mission is None:
+            raise RuntimeError("use the session inside `async with`")
+        return self._mission
 
     async def __aenter__(self) -> MissionSession:
-        self.backend = await open_backend(self.scenario, self.options)
-        self.mission = HuntMission(
+        self._backend = await open_backend(self.scenario, self.options)
+        self._mission = HuntMission(
             self.scenario,
-            self.backend,
+            self._backend,
             control=self.options.control,
             on_progress=self._on_progress,
             strategy=self._strategy,
@@ -59,15 +79,16 @@ class MissionSession:
         return self
 
     async def __aexit__(self, *exc: object) -> None:
-        truth = truth_summary(self.backend)
-        await self.backend.close()
-        if exc[0] is None and self.mission.hunt_start is not None:
+        backend, mission = self.backend, self.mission
+        truth = truth_summary(backend)
+        await backend.close()
+        if exc[0] is None and mission.hunt_start is not None:
             self.report = write_outputs(
-                self.scenario, self.mission.result(), truth, self.options, self.mission.control
+                self.scenario, mission.result(), truth, self.options, mission.control
             )
 
     @property
-    def hunters(self):
+    def hunters(self) -> list[HunterState]:
         """The hunters as the GCS sees them now (world ENU)."""
         return self.backend.hunters()
 
@@ -87,9 +108,10 @@ class MissionSession:
 def connect(
     scenario: str | Path | Scenario,
     *,
-    mode: str = "sitl",
+    mode: RunMode = "sitl",
     out_dir: str | Path | None = None,
-    control: str | None = None,
+    control: ControlMode | None = None,
+    speed: float | None = None,
     connections: Sequence[str] = (),
     plots: bool = True,
     on_progress: Callable[[Progress], None] | None = None,
@@ -98,8 +120,11 @@ def connect(
     """A mission session for a scenario (file, shipped name or Scenario); ``async with`` it."""
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(find_scenario(scenario))
-    if mode not in ("sitl", "inprocess", "external"):
-        raise ValueError(f"mode must be sitl, inprocess or external, got {mode!r}")
+    if mode not in RUN_MODES:
+        raise UserError(f"mode must be one of {', '.join(RUN_MODES)}, got {mode!r}")
+    if speed is not None:
+        scenario = scenario.with_overrides(speed_factor=speed)
+    scenario, warning = speed_policy(scenario, mode, control, insist=speed is not None)
     out = Path(out_dir) if out_dir is not None else Path("runs") / scenario.name
     options = RunOptions(
         out_dir=out,
@@ -109,7 +134,9 @@ def connect(
         progress=False,
         external_connections=tuple(connections),
     )
-    return MissionSession(scenario, options, on_progress, strategy)
+    session = MissionSession(scenario, options, on_progress, strategy)
+    session.warning = warning
+    return session
 
 
 __all__ = ["MissionSession", "connect"]

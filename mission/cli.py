@@ -14,7 +14,6 @@ PROG = "uav-hunt"
 DEMO_FIGURES = ("fig4", "fig5", "fig6", "fig7")
 # The paper's comparisons: its baseline on each figure (reconstructions, see gcs/hunt/).
 DEMO_BASELINES = (("fig4", "flocking"), ("fig5", "sliding_mode"), ("fig6", "sliding_mode"))
-ATTITUDE_MAX_K = 2.0
 
 
 def _fail(message: str) -> int:
@@ -102,6 +101,8 @@ def main(argv: list[str] | None = None) -> int:
         return world_process.main(argv[1:])
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=args.log_level, format="%(levelname)s %(name)s: %(message)s")
+    from mission.errors import MissionError
+
     try:
         if args.command == "scenarios":
             return _scenarios()
@@ -112,6 +113,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"\n{PROG}: interrupted; all processes stopped", file=sys.stderr)
         return 130
+    except MissionError as e:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return e.exit_code
     return 2
 
 
@@ -137,31 +141,14 @@ def _scenarios() -> int:
 
 
 def _run(args) -> int:
-    from mission.backends.launcher import LaunchError
-    from mission.run import RunOptions, execute_run
-    from mission.scenario import ScenarioError
-    from mission.strategies import StrategyUnavailable
+    from mission.backends.contract import RunMode
+    from mission.run import RunOptions, execute_run, speed_policy
 
-    try:
-        scenario = _load(args.scenario, args)
-    except ScenarioError as e:
-        return _fail(str(e))
-    mode = "inprocess" if args.inprocess else "external" if args.external else "sitl"
-    control = args.control or scenario.control.mode
-    if control == "attitude" and mode != "inprocess" and scenario.speed_factor > ATTITUDE_MAX_K:
-        if args.speed is None:
-            scenario = scenario.with_overrides(speed_factor=ATTITUDE_MAX_K)
-            print(
-                f"{PROG}: attitude control: speed factor {ATTITUDE_MAX_K:g} (the GCS's 50 Hz "
-                "loop cannot keep up faster; give --speed to insist)",
-                file=sys.stderr,
-            )
-        else:
-            print(
-                f"{PROG}: warning: attitude control above --speed {ATTITUDE_MAX_K:g} "
-                "may lag and lose the hunters",
-                file=sys.stderr,
-            )
+    scenario = _load(args.scenario, args)
+    mode: RunMode = "inprocess" if args.inprocess else "external" if args.external else "sitl"
+    scenario, warning = speed_policy(scenario, mode, args.control, insist=args.speed is not None)
+    if warning:
+        print(f"{PROG}: warning: {warning}", file=sys.stderr)
     if args.connect and mode != "external":
         return _fail("--connect goes with --external")
     out = args.out or Path("runs") / scenario.name
@@ -173,12 +160,7 @@ def _run(args) -> int:
         progress=not args.json,
         external_connections=tuple(args.connect),
     )
-    try:
-        report = execute_run(scenario, options)
-    except (LaunchError, StrategyUnavailable) as e:
-        return _fail(str(e))
-    except TimeoutError as e:
-        return _fail(f"{scenario.name}: {e}")
+    report = execute_run(scenario, options)
     if args.json:
         from mission.analysis.report import report_json
 
@@ -204,13 +186,12 @@ def _summary(report: dict, out: Path) -> None:
 
 def _demo(args) -> int:
     from mission.analysis.report import PAPER_TOTAL_LENGTH_M, format_table
-    from mission.backends.launcher import LaunchError
+    from mission.backends.contract import RunMode
     from mission.run import RunOptions, execute_run
-    from mission.scenario import ScenarioError
 
     rows = []
     t0 = time.monotonic()
-    mode = "inprocess" if args.inprocess else "sitl"
+    mode: RunMode = "inprocess" if args.inprocess else "sitl"
     print(
         f"{PROG} demo: the seed paper's Figs. 4-7, {mode} "
         f"({'vehicle processes over MAVLink + zenoh' if mode == 'sitl' else 'lockstep'})",
@@ -218,19 +199,13 @@ def _demo(args) -> int:
     )
     runs = [(fig, None) for fig in DEMO_FIGURES] + list(DEMO_BASELINES)
     for fig, strategy in runs:
-        try:
-            scenario = _load(fig, args)
-            if strategy is not None:
-                scenario = scenario.with_overrides(strategy=strategy)
-        except ScenarioError as e:
-            return _fail(str(e))
+        scenario = _load(fig, args)
+        if strategy is not None:
+            scenario = scenario.with_overrides(strategy=strategy)
         label = fig if strategy is None else f"{fig} {strategy}"
         print(f"-- {label}: {scenario.description}", file=sys.stderr)
         out = args.out / (fig if strategy is None else f"{fig}-{strategy}")
-        try:
-            report = execute_run(scenario, RunOptions(out_dir=out, mode=mode))
-        except LaunchError as e:
-            return _fail(str(e))
+        report = execute_run(scenario, RunOptions(out_dir=out, mode=mode))
         report["figure"] = label
         report["paper_m"] = PAPER_TOTAL_LENGTH_M.get((fig, scenario.strategy.name))
         rows.append(report)

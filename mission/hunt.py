@@ -1,8 +1,9 @@
-"""A scripted hunt, backend-agnostic: take off, fly to the starts, hunt, land.
+"""The hunt as a script in phases: take off, fly to the starts, hunt, land.
 
-The same script flies the SITL processes over MAVLink and zenoh and the
-in-process models; only the backend differs. Approach and landing are
-recorded but not counted in the metrics (the hunt window is marked).
+It flies through the backend contract (:class:`mission.backends.contract.Backend`)
+only, so the same script flies vehicle processes or PX4 over MAVLink and the
+in-process models. The approach is recorded but not counted in the metrics
+(the recording marks the hunt window); landing is not recorded.
 """
 
 from __future__ import annotations
@@ -11,16 +12,27 @@ import logging
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
-from gcs.hunt.controller import ControlMode, HuntController, PositionCommand, hunt_obstacles
-from gcs.hunt.strategy import Strategy
+from gcs.hunt.controller import (
+    Command,
+    ControlMode,
+    HuntController,
+    PositionCommand,
+    hunt_obstacles,
+)
+from gcs.hunt.strategy import HunterState, Strategy
 from mission.analysis.recording import Recording
+from mission.backends.contract import Backend
+from mission.errors import VehicleFault
 from mission.scenario import Scenario
 from mission.strategies import make_strategy
 
 log = logging.getLogger(__name__)
+
+Phase = Literal["idle", "takeoff", "approach", "hunt", "captured", "landing", "landed"]
 
 POSITION_RATE_HZ = 20.0
 ATTITUDE_RATE_HZ = 50.0
@@ -33,13 +45,17 @@ APPROACH_TIMEOUT_S = 60.0
 
 @dataclass(frozen=True)
 class Progress:
-    phase: str
+    """Where the mission is, for a progress line or a console."""
+
+    phase: Phase
     t: float  # simulation s since the phase began
     errors: np.ndarray  # (N,) distance of each hunter to its goal (start or vertex)
 
 
 @dataclass
 class FlightResult:
+    """What a flown mission leaves for the report."""
+
     recording: Recording
     captured: bool
     capture_time_s: float | None
@@ -72,13 +88,14 @@ class CaptureMonitor:
 class HuntMission:
     """The hunt in its phases, for scripts: take off, fly to the starts, hunt, land.
 
-    ``fly_hunt`` runs them in order; a script may call them itself (see mission.api).
+    ``fly_hunt`` runs them in order; a script or the console may call them itself
+    (see mission.api). ``phase`` says where it is.
     """
 
     def __init__(
         self,
         scenario: Scenario,
-        backend,
+        backend: Backend,
         *,
         control: ControlMode | None = None,
         on_progress: Callable[[Progress], None] | None = None,
@@ -86,7 +103,7 @@ class HuntMission:
     ) -> None:
         self.scenario = scenario
         self.backend = backend
-        self.control: ControlMode = control or scenario.control.mode  # type: ignore[assignment]
+        self.control: ControlMode = control or scenario.control.mode
         self.on_progress = on_progress
         self.strategy = strategy if strategy is not None else make_strategy(scenario)
         self.recording = Recording.from_scenario(scenario, capacity=4096)
@@ -94,31 +111,39 @@ class HuntMission:
         self.starts = np.asarray(scenario.vehicles.starts, dtype=float)
         self.monitor = CaptureMonitor(scenario.capture.radius, scenario.capture.hold_s)
         self.hunt_start: float | None = None
+        self.phase: Phase = "idle"
+        self.errors = np.full(len(self.sysids), np.nan)  # to each hunter's goal, m
         self._wall0 = time.monotonic()
 
-    def _snapshot(self):
+    def _snapshot(self) -> tuple[list[HunterState], np.ndarray, np.ndarray]:
         hunters = self.backend.hunters()
         p = np.array([h.position for h in hunters])
         v = np.array([h.velocity for h in hunters])
         return hunters, p, v
 
     def _modes(self) -> list[str]:
-        m = self.backend.modes()
-        return [m.get(s, "") for s in self.sysids]
+        status = self.backend.vehicle_status()
+        out = []
+        for s in self.sysids:
+            mode = status[s].mode if s in status else None
+            out.append(mode.name.lower() if mode is not None else "")
+        return out
 
-    def _progress(self, phase: str, t: float, errors: np.ndarray) -> None:
+    def _progress(self, phase: Phase, t: float, errors: np.ndarray) -> None:
+        self.phase, self.errors = phase, errors
         if self.on_progress:
             self.on_progress(Progress(phase, t, errors))
 
     async def takeoff(self, altitude: float = TAKEOFF_ALTITUDE_M) -> None:
         """Arm every vehicle and take off to ``altitude`` (m above home)."""
         log.info("phase takeoff: %d vehicles to %.1f m", len(self.sysids), altitude)
+        self.phase = "takeoff"
         await self.backend.takeoff_all(altitude)
 
     async def fly_to_starts(self, timeout_s: float = APPROACH_TIMEOUT_S) -> None:
         """Offboard position flight to the scenario's start points (not counted)."""
         backend, rec, starts = self.backend, self.recording, self.starts
-        cmds = {
+        cmds: dict[int, Command] = {
             s: PositionCommand(starts[i], np.zeros(3), np.zeros(3), None)
             for i, s in enumerate(self.sysids)
         }
@@ -140,9 +165,13 @@ class HuntMission:
             if offboard and np.all(err < START_TOLERANCE_M) and np.all(speed < START_SPEED_MPS):
                 break
             if t - t_phase > timeout_s:
-                raise TimeoutError(
-                    f"hunters did not reach their start points within {timeout_s:.0f} s "
-                    f"(errors {np.round(err, 2).tolist()} m)"
+                worst = int(np.argmax(err))
+                raise VehicleFault(
+                    self.sysids[worst],
+                    f"did not reach its start point within {timeout_s:.0f} s: "
+                    f"{err[worst]:.2f} m away at {speed[worst]:.2f} m/s "
+                    f"(mode {self._modes()[worst] or 'unknown'}; tolerance "
+                    f"{START_TOLERANCE_M} m below {START_SPEED_MPS} m/s)",
                 )
             await backend.advance(dt)
         await backend.advance(dt)  # the next frame comes one tick after the last one
@@ -173,9 +202,9 @@ class HuntMission:
             # The controller integrates over the time that really passed (a busy GCS is late).
             step = min(max(t - t_prev, 1e-3), 0.2)
             t_prev = t
-            replans = getattr(self.strategy, "replans", None)
+            replans = self.strategy.replans
             cmds = controller.tick(t, step, hunters, target, obstacles, backend.linked())
-            if replans is not None and self.strategy.replans != replans:
+            if self.strategy.replans != replans:
                 # Planning took simulation time in SITL (the vehicles flew on): the new
                 # trajectories start now, not when they were asked for. Zero in-process.
                 self.strategy.start_plan_later(backend.now() - t)
@@ -188,7 +217,8 @@ class HuntMission:
             if monitor.captured_at is None and monitor.update(t, err):
                 rec.add_event(t, "captured")
                 log.info("captured at %.2f s", t - t0)
-            self._progress("hunt", t - t0, err)
+            phase: Phase = "captured" if monitor.captured_at is not None else "hunt"
+            self._progress(phase, t - t0, err)
             if monitor.captured_at is not None and not scenario.target_moves:
                 break
             if t - t0 >= scenario.time_limit_s:
@@ -198,8 +228,11 @@ class HuntMission:
         return monitor.captured_at is not None
 
     async def land(self) -> None:
+        """Land every vehicle and wait until they have disarmed."""
         log.info("phase land")
+        self.phase = "landing"
         await self.backend.land_all()
+        self.phase = "landed"
 
     def result(self) -> FlightResult:
         captured = self.monitor.captured_at is not None
@@ -213,7 +246,7 @@ class HuntMission:
 
 async def fly_hunt(
     scenario: Scenario,
-    backend,
+    backend: Backend,
     *,
     control: ControlMode | None = None,
     on_progress: Callable[[Progress], None] | None = None,
@@ -230,6 +263,6 @@ async def fly_hunt(
     return mission.result()
 
 
-def _target_position(backend) -> np.ndarray | None:
+def _target_position(backend: Backend) -> np.ndarray | None:
     t = backend.target()
     return None if t is None else t.position

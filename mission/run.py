@@ -1,4 +1,9 @@
-"""One run of a scenario: pick the backend, fly the hunt, write the report and plots."""
+"""One run of a scenario: pick and open the backend, fly the hunt, write the report and plots.
+
+Policy shared by every face (command line, scripting API, console) lives here
+too: :func:`speed_policy` caps the speed factor of attitude control over
+MAVLink, which a Python 50 Hz loop cannot hold at higher factors.
+"""
 
 from __future__ import annotations
 
@@ -13,23 +18,55 @@ from typing import Any, TextIO
 
 import numpy as np
 
+from gcs.fleet import Fleet
+from gcs.hunt.controller import ControlMode
 from mission.analysis.plots import plot_all
 from mission.analysis.recording import write_trajectories_csv
 from mission.analysis.report import build_report, write_report_json
+from mission.backends.contract import Backend, RunMode
 from mission.hunt import FlightResult, Progress, fly_hunt
 from mission.scenario import Scenario
 
 log = logging.getLogger(__name__)
 
 
+ATTITUDE_MAX_SPEED = 2.0  # highest speed factor for attitude control over MAVLink
+
+
 @dataclass(frozen=True)
 class RunOptions:
+    """How to run a scenario: where to write, which backend, which control mode."""
+
     out_dir: Path
-    mode: str = "sitl"  # sitl | inprocess | external
-    control: str | None = None
+    mode: RunMode = "sitl"
+    control: ControlMode | None = None  # None: the scenario's
     plots: bool = True
     progress: bool = True
     external_connections: tuple[str, ...] = ()
+
+
+def speed_policy(
+    scenario: Scenario, mode: RunMode, control: ControlMode | None, *, insist: bool = False
+) -> tuple[Scenario, str | None]:
+    """The scenario at a speed factor the run can hold, and a warning for people (or None).
+
+    Attitude control over MAVLink runs the GCS's loop at 50 Hz of simulation time,
+    50 K Hz of wall time: above :data:`ATTITUDE_MAX_SPEED` it lags and hunters
+    collide. The speed is capped unless ``insist`` (the user gave a speed), which
+    only warns. In-process runs are lockstep and hold any speed.
+    """
+    control = control or scenario.control.mode
+    if control != "attitude" or mode == "inprocess" or scenario.speed_factor <= ATTITUDE_MAX_SPEED:
+        return scenario, None
+    if insist:
+        return scenario, (
+            f"attitude control above speed {ATTITUDE_MAX_SPEED:g} may lag and lose the hunters"
+        )
+    capped = scenario.with_overrides(speed_factor=ATTITUDE_MAX_SPEED)
+    return capped, (
+        f"attitude control: speed factor {ATTITUDE_MAX_SPEED:g} (the GCS's 50 Hz loop "
+        "cannot keep up faster; give a speed to insist)"
+    )
 
 
 class ProgressLine:
@@ -66,25 +103,46 @@ class ProgressLine:
             self.stream.flush()
 
 
-async def open_backend(scenario: Scenario, options: RunOptions):
-    """The backend the options ask for, started (close it with ``await backend.close()``)."""
+async def open_backend(scenario: Scenario, options: RunOptions) -> Backend:
+    """The backend the options ask for, started (close it with ``await backend.close()``).
+
+    SITL: the launcher starts router, world and vehicle processes, then the MAVLink
+    backend flies them. External: the launcher starts router and world only; the
+    vehicles are already running (``external_connections``, default PX4 SITL ports).
+    """
     if options.mode == "inprocess":
         from mission.backends.inprocess import InProcessBackend
 
         return InProcessBackend(
             scenario.world_description(), scenario.vehicles.homes, scenario.vehicles.params
         )
-    from mission.backends.mavlink import SitlBackend
+    from mission.backends.launcher import launch
+    from mission.backends.mavlink import GCS_MESSAGE_RATES, MavlinkBackend
 
-    return await SitlBackend.start(
-        scenario,
-        options.out_dir,
-        external=options.mode == "external",
-        connections=options.external_connections,
-    )
+    out = options.out_dir
+    launcher = launch(scenario, out, vehicles=options.mode == "sitl")
+    try:
+        k = scenario.speed_factor
+        if options.external_connections:
+            conns = {i + 1: c for i, c in enumerate(options.external_connections)}
+            fleet = Fleet(conns, speed_factor=k, tlog_dir=out / "tlogs",
+                          message_rates=GCS_MESSAGE_RATES)
+        else:
+            fleet = Fleet(count=scenario.vehicles.count, speed_factor=k, tlog_dir=out / "tlogs",
+                          message_rates=GCS_MESSAGE_RATES)
+        try:
+            return await MavlinkBackend.connect(
+                fleet, launcher.router, scenario.arena.name, speed_factor=k, launcher=launcher
+            )
+        except BaseException:
+            await fleet.close()
+            raise
+    except BaseException:
+        launcher.stop()
+        raise
 
 
-def truth_summary(backend) -> dict[int, tuple[float, bool, int]]:
+def truth_summary(backend: Backend) -> dict[int, tuple[float, bool, int]]:
     """Per vehicle (downwash exposure s, collided, collisions), from simulation truth."""
     return {
         s: (t.downwash_exposure_s, t.collided or t.collisions > 0, t.collisions)
@@ -98,10 +156,7 @@ async def _fly(
     backend = await open_backend(scenario, options)
     try:
         result = await fly_hunt(
-            scenario,
-            backend,
-            control=options.control,  # type: ignore[arg-type]
-            on_progress=on_progress,
+            scenario, backend, control=options.control, on_progress=on_progress
         )
         truth = truth_summary(backend)
     finally:

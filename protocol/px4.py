@@ -55,6 +55,25 @@ class FlightMode(IntEnum):
     def is_auto_or_offboard(self) -> bool:
         return self.main in (MainMode.AUTO, MainMode.OFFBOARD)
 
+    @property
+    def label(self) -> str:
+        """The mode's name as PX4 and QGroundControl show it (``Hold``, ``Offboard``)."""
+        return MODE_LABELS.get(self, self.name.title())
+
+
+MODE_LABELS: dict[FlightMode, str] = {
+    FlightMode.MANUAL: "Manual",
+    FlightMode.ALTCTL: "Altitude",
+    FlightMode.POSCTL: "Position",
+    FlightMode.STABILIZED: "Stabilized",
+    FlightMode.OFFBOARD: "Offboard",
+    FlightMode.TAKEOFF: "Takeoff",
+    FlightMode.HOLD: "Hold",
+    FlightMode.MISSION: "Mission",
+    FlightMode.RTL: "Return",
+    FlightMode.LAND: "Land",
+}
+
 
 def encode_custom_mode(main: int, sub: int = 0) -> int:
     return ((int(main) & 0xFF) << 16) | ((int(sub) & 0xFF) << 24)

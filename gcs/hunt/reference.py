@@ -173,6 +173,7 @@ class ReferenceStrategy:
     """The frame of a baseline strategy; subclasses give ``default_params`` and ``step``."""
 
     default_params: Any = None
+    replans = 0  # a reference law, never a plan
 
     def __init__(
         self,
@@ -194,6 +195,9 @@ class ReferenceStrategy:
         self._ref.reset()
         self._sysids: tuple[int, ...] | None = None
         self._offsets = np.zeros((0, 3))  # per hunter, in sysids order
+
+    def start_plan_later(self, delay: float) -> None:
+        """Nothing to delay: the reference integrates from the hunters' own states."""
 
     def vertex_offsets(self) -> dict[int, np.ndarray]:
         if self._sysids is None:

@@ -80,6 +80,9 @@ class Setpoint:
 class Strategy(Protocol):
     """A hunting strategy: deterministic given its seed and the inputs."""
 
+    replans: int
+    """How many plans the strategy has made since ``reset`` (0 for one that never plans)."""
+
     def reset(self) -> None:
         """Forget all plans and restart the random stream from the seed."""
         ...
@@ -98,5 +101,15 @@ class Strategy(Protocol):
         """Each hunter's assigned vertex as an offset from the target (ENU, m), by sysid.
 
         Empty before the first step. What capture is measured against.
+        """
+        ...
+
+    def start_plan_later(self, delay: float) -> None:
+        """The newest plan's trajectories start ``delay`` s (simulation) later.
+
+        Planning takes real time while real vehicles fly on: a caller that measured
+        how long the step that made a plan took calls this right after that step,
+        so the setpoints do not run ahead of the hunters. A no-op for a strategy
+        that does not plan.
         """
         ...

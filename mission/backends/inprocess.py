@@ -21,6 +21,17 @@ import numpy as np
 from gcs.hunt.controller import AttitudeCommand, Command, PositionCommand
 from gcs.hunt.strategy import HunterState
 from gcs.hunt.strategy import TargetState as HuntTarget
+from mission.backends.contract import (
+    BackendEvent,
+    BackendUnsupported,
+    CommandOutcome,
+    LandedState,
+    PictureStatus,
+    VehicleCommand,
+    VehicleStatus,
+)
+from mission.errors import VehicleFault
+from protocol.mavlink import mavlink
 from protocol.payloads import Obstacle, VehicleTruth
 from protocol.px4 import FlightMode, MainMode
 from vehicle_emulator.commander import ACCEPTED
@@ -38,8 +49,14 @@ WORLD_TICK_S = 0.05  # the world process's 20 Hz
 NAN = math.nan
 
 
-class BackendError(RuntimeError):
-    pass
+_LANDED: dict[int, LandedState] = {
+    mavlink.MAV_LANDED_STATE_UNDEFINED: "undefined",
+    mavlink.MAV_LANDED_STATE_ON_GROUND: "on_ground",
+    mavlink.MAV_LANDED_STATE_IN_AIR: "in_air",
+    mavlink.MAV_LANDED_STATE_TAKEOFF: "takeoff",
+    mavlink.MAV_LANDED_STATE_LANDING: "landing",
+}
+FORCE = True
 
 
 class LocalWorld:
@@ -98,6 +115,8 @@ class InProcessBackend:
             self.couplings[sysid] = WorldCoupling(LocalLink(self.world, sysid), sysid, home)
         self._t = 0.0
         self._next_world = 0.0
+        self._events: list[BackendEvent] = []
+        self._last_said: dict[int, str] = {}
         self.world.tick(0.0)
 
     # ---- time ---------------------------------------------------------------------------
@@ -113,11 +132,18 @@ class InProcessBackend:
             c = self.couplings[sysid]
             v.step(c.external_force(v))
             c.after_step(v)
-            v.commander.take_events()
+            for severity, text in v.commander.take_events():
+                self._say(sysid, severity, text)
         self._t += STEP_S
         if self._t + 1e-9 >= self._next_world:
             self._next_world += WORLD_TICK_S
             self.world.tick(self._t)
+
+    def _say(self, sysid: int, severity: int, text: str) -> None:
+        entry = mavlink.enums["MAV_SEVERITY"].get(severity)
+        name = entry.name.removeprefix("MAV_SEVERITY_") if entry else str(severity)
+        self._events.append(BackendEvent(self._t, sysid, "statustext", f"[{name}] {text}"))
+        self._last_said[sysid] = text
 
     def check(self) -> None:
         """Nothing can die in-process."""
@@ -146,8 +172,29 @@ class InProcessBackend:
     def obstacles(self) -> tuple[Obstacle, ...]:
         return self.world.obstacles
 
-    def modes(self) -> dict[int, str]:
-        return {s: v.commander.mode.name.lower() for s, v in self.vehicles.items()}
+    def vehicle_status(self) -> dict[int, VehicleStatus]:
+        out = {}
+        for sysid, v in self.vehicles.items():
+            p, vel = self._enu(sysid, v)
+            out[sysid] = VehicleStatus(
+                sysid=sysid,
+                linked=True,
+                heartbeat_age_s=0.0,
+                mode=v.commander.mode,
+                armed=v.commander.armed,
+                landed_state=_LANDED.get(v.commander.landed_state, "undefined"),
+                position=p,
+                velocity=vel,
+                battery_remaining=v.battery.remaining,
+            )
+        return out
+
+    def picture(self) -> PictureStatus:
+        return PictureStatus(age_s=0.0, stale=False)
+
+    def take_events(self) -> list[BackendEvent]:
+        out, self._events = self._events, []
+        return out
 
     def truth(self) -> dict[int, VehicleTruth]:
         return dict(self.world.truths)
@@ -175,9 +222,9 @@ class InProcessBackend:
         for sysid, v in self.vehicles.items():
             v.set_param("MIS_TAKEOFF_ALT", altitude)
             if v.commander.arm(v.state, v.now) != ACCEPTED:
-                raise BackendError(f"vehicle {sysid}: arming refused")
+                raise VehicleFault(sysid, f"arming refused {self._why(sysid)}")
             if v.commander.takeoff(v.state, v.now, NAN, 0.0) != ACCEPTED:
-                raise BackendError(f"vehicle {sysid}: takeoff refused")
+                raise VehicleFault(sysid, f"takeoff refused {self._why(sysid)}")
         await self._until(
             lambda: all(
                 v.commander.mode == FlightMode.HOLD and not v.commander.landed
@@ -190,21 +237,65 @@ class InProcessBackend:
     async def start_offboard_all(self) -> None:
         for sysid, v in self.vehicles.items():
             if v.commander.set_mode(MainMode.OFFBOARD, 0, v.state, v.now) != ACCEPTED:
-                raise BackendError(f"vehicle {sysid}: offboard refused")
+                raise VehicleFault(sysid, f"offboard refused {self._why(sysid)}")
 
-    async def land_all(self, timeout: float = 60.0) -> None:
-        for v in self.vehicles.values():
+    def _why(self, sysid: int) -> str:
+        """The vehicle's last STATUSTEXT, in parentheses (drains the commander's queue)."""
+        for severity, text in self.vehicles[sysid].commander.take_events():
+            self._say(sysid, severity, text)
+        said = self._last_said.pop(sysid, "")
+        return f"({said})" if said else ""
+
+    async def land_all(self, sysids: Sequence[int] | None = None, timeout: float = 60.0) -> None:
+        chosen = [self.vehicles[s] for s in (self.sysids if sysids is None else sysids)]
+        for v in chosen:
             if v.commander.armed:
                 v.commander.land(v.state, v.now)
-        await self._until(
-            lambda: not any(v.commander.armed for v in self.vehicles.values()), timeout, "landing"
-        )
+        await self._until(lambda: not any(v.commander.armed for v in chosen), timeout, "landing")
+
+    async def vehicle_command(
+        self, sysid: int, command: VehicleCommand, altitude: float | None = None
+    ) -> CommandOutcome:
+        v = self.vehicles[sysid]
+        c, st, now = v.commander, v.state, v.now
+        self._last_said.pop(sysid, None)
+        if command == "arm":
+            result = c.arm(st, now)
+        elif command == "disarm":
+            result = c.disarm(False, now)
+        elif command == "kill":
+            result = c.disarm(FORCE, now)
+        elif command == "takeoff":
+            if altitude is not None:
+                v.set_param("MIS_TAKEOFF_ALT", altitude)
+            result = c.takeoff(st, now, NAN, 0.0)
+        elif command == "hold":
+            result = c.set_mode(FlightMode.HOLD.main, FlightMode.HOLD.sub, st, now)
+        elif command == "land":
+            result = c.land(st, now)
+        elif command == "rtl":
+            result = c.return_to_launch(st, now)
+        else:
+            raise ValueError(f"unknown vehicle command {command!r}")
+        entry = mavlink.enums["MAV_RESULT"].get(result)
+        name = entry.name.removeprefix("MAV_RESULT_") if entry else str(result)
+        detail = self._why(sysid).strip("()") if result != ACCEPTED else ""
+        return CommandOutcome(sysid, command, result == ACCEPTED, name, detail)
+
+    async def get_param(self, sysid: int, name: str) -> float:
+        return float(self.vehicles[sysid].params[name])
+
+    async def set_param(self, sysid: int, name: str, value: float) -> float:
+        return float(self.vehicles[sysid].set_param(name, value))
+
+    def move_target(self, position: Sequence[float]) -> None:
+        raise BackendUnsupported("moving the target in-process is not supported yet")
 
     async def _until(self, done, timeout: float, what: str) -> None:
         end = self._t + timeout
         while not done():
             if self._t >= end:
-                raise BackendError(f"{what} not done within {timeout:.0f} s")
+                raise VehicleFault(None, f"{what} not done within {timeout:.0f} s")
             self._step()
 
     async def close(self) -> None:

@@ -21,6 +21,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from mission.errors import UserError
+from mission.scenario import Scenario
 from protocol.zenoh_session import close_quietly, host_router
 
 log = logging.getLogger(__name__)
@@ -29,8 +31,12 @@ _PR_SET_PDEATHSIG = 1
 STOP_TIMEOUT_S = 5.0
 
 
-class LaunchError(RuntimeError):
-    """A child failed to start or died; the message says which and why."""
+class LaunchError(UserError):
+    """A child failed to start or died; the message says which and why.
+
+    A user error while starting (a busy port, a bad option); the MAVLink backend
+    turns one raised mid-flight into a :class:`mission.errors.RunFault`.
+    """
 
 
 def _die_with_parent() -> None:  # runs in the child between fork and exec
@@ -175,4 +181,32 @@ class Launcher:
         self.router = None
 
 
-__all__ = ["Child", "LaunchError", "Launcher"]
+def launch(scenario: Scenario, out_dir: Path, *, vehicles: bool = True) -> Launcher:
+    """Start a scenario's router, world and (unless ``vehicles`` is False) vehicles.
+
+    Logs go to ``out_dir/logs``; on any failure everything started is stopped again.
+    """
+    launcher = Launcher(out_dir / "logs", scenario.arena.name, scenario.speed_factor)
+    try:
+        launcher.start_router()
+        launcher.start_world(world_dict(scenario))
+        if vehicles:
+            for i, home in enumerate(scenario.vehicles.homes):
+                launcher.start_vehicle(i, home, dict(scenario.vehicles.params))
+    except BaseException:
+        launcher.stop()
+        raise
+    return launcher
+
+
+def world_dict(scenario: Scenario) -> dict:
+    """The scenario's world as the world process reads it (``--world-file``)."""
+    b = scenario.arena.bounds
+    return {
+        "bounds": {"lower": list(b.lower), "upper": list(b.upper)},
+        "target": dict(scenario.target),
+        "obstacles": [dict(o) for o in scenario.obstacles],
+    }
+
+
+__all__ = ["Child", "LaunchError", "Launcher", "launch", "world_dict"]

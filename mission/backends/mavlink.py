@@ -1,10 +1,13 @@
-"""SITL backend: real vehicle processes over MAVLink, the world over zenoh.
+"""The MAVLink backend: vehicles over MAVLink (emulator processes, PX4 SITL, hardware), the
+picture over zenoh.
 
-The launcher hosts the zenoh router and starts the world and the vehicles
-(``--external``: only the world; the vehicles already run, e.g. PX4 SITL).
-The GCS side is the Fleet (MAVLink) and the Picture (zenoh), exactly as it
-would fly real vehicles. Simulation truth is read here, for the report
-only; the GCS never sees it.
+It flies what is already there: a :class:`~gcs.fleet.Fleet` of connected
+vehicles and a zenoh session with the world on it. Who started those is not
+its business: :func:`mission.run.open_backend` launches the SITL processes with
+a :class:`~mission.backends.launcher.Launcher` (or only the world, for
+``--external`` vehicles) and hands the launcher in so that :meth:`check` sees a
+process die. The GCS side is exactly what would fly real vehicles. Simulation
+truth is read here for the report only; the hunt never sees it.
 """
 
 from __future__ import annotations
@@ -14,18 +17,38 @@ import contextlib
 import logging
 import threading
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 
 import numpy as np
 import zenoh
 
-from gcs.fleet import Fleet, WaitTimeout
+from gcs.fleet import (
+    ArmedChanged,
+    CommandError,
+    Fleet,
+    FleetError,
+    FleetEvent,
+    LandedState,
+    LandedStateChanged,
+    LinkBack,
+    LinkLost,
+    ModeChanged,
+    StatusText,
+    VehicleHandle,
+    WaitTimeout,
+)
 from gcs.hunt.controller import AttitudeCommand, Command, PositionCommand
-from gcs.hunt.strategy import HunterState
-from gcs.hunt.strategy import TargetState as HuntTarget
+from gcs.hunt.strategy import HunterState, TargetState
 from gcs.picture import Picture
+from mission.backends.contract import (
+    BackendEvent,
+    BackendUnsupported,
+    CommandOutcome,
+    PictureStatus,
+    VehicleCommand,
+    VehicleStatus,
+)
 from mission.backends.launcher import Launcher, LaunchError
-from mission.scenario import Scenario
+from mission.errors import RunFault, UserError, VehicleFault
 from protocol import keys
 from protocol.mavlink import mavlink
 from protocol.payloads import Obstacle, PayloadError, VehicleTruth, decode
@@ -34,6 +57,8 @@ from protocol.px4 import FlightMode
 log = logging.getLogger(__name__)
 
 CONNECT_TIMEOUT_S = 30.0  # wall: processes start, sockets bind, first heartbeats
+PICTURE_TIMEOUT_S = 10.0  # wall: the world's first target
+FORCE_DISARM = 21196.0
 
 # What the hunt needs of each vehicle's telemetry (Hz, simulation time), asked for with
 # SET_MESSAGE_INTERVAL at connect, as MAVSDK's set_rate_* does. PX4's onboard defaults
@@ -47,9 +72,17 @@ GCS_MESSAGE_RATES = {
     mavlink.MAVLINK_MSG_ID_ALTITUDE: 1.0,
 }
 
+_LANDED = {
+    LandedState.UNDEFINED: "undefined",
+    LandedState.ON_GROUND: "on_ground",
+    LandedState.IN_AIR: "in_air",
+    LandedState.TAKEOFF: "takeoff",
+    LandedState.LANDING: "landing",
+}
 
-class TruthRecorder:
-    """Latest simulation truth per vehicle (for metrics: downwash exposure, collisions)."""
+
+class TruthFeed:
+    """Latest simulation truth per vehicle, from the vehicles' zenoh truth keys."""
 
     def __init__(self, session: zenoh.Session, arena: str) -> None:
         self._lock = threading.Lock()
@@ -76,76 +109,67 @@ class TruthRecorder:
         self._sub.undeclare()
 
 
-class SitlBackend:
+class MavlinkBackend:
+    """A connected Fleet and the zenoh picture, behind the backend contract.
+
+    Build it with :meth:`connect`; ``launcher`` (optional) owns the processes
+    of the run and is stopped by :meth:`close`.
+    """
+
     def __init__(
         self,
-        scenario: Scenario,
-        launcher: Launcher,
         fleet: Fleet,
         picture: Picture,
-        truth: TruthRecorder,
+        truth: TruthFeed | None,
+        *,
+        speed_factor: float,
+        sysids: Sequence[int],
+        launcher: Launcher | None = None,
     ) -> None:
-        self.scenario = scenario
-        self.launcher = launcher
         self.fleet = fleet
         self.picture = picture
-        self.truth_recorder = truth
-        self.k = scenario.speed_factor
-        self.sysids = tuple(scenario.sysids)
+        self.truth_feed = truth
+        self.launcher = launcher
+        self.k = speed_factor
+        self.sysids = tuple(sysids)
         self._next_wall = asyncio.get_running_loop().time()
         self._now = 0.0
         self._offsets: dict[int, float] = {}
         self._linked: dict[int, bool] = {}
         self._last: dict[int, HunterState] = {}
+        self._events = fleet.events()
 
     @classmethod
-    async def start(
+    async def connect(
         cls,
-        scenario: Scenario,
-        out_dir: Path,
+        fleet: Fleet,
+        session: zenoh.Session,
+        arena: str,
         *,
-        external: bool = False,
-        connections: Sequence[str] = (),
-    ) -> SitlBackend:
-        launcher = Launcher(out_dir / "logs", scenario.arena.name, scenario.speed_factor)
-        fleet = None
-        try:
-            launcher.start_router()
-            launcher.start_world(_world_dict(scenario))
-            if not external:
-                for i, home in enumerate(scenario.vehicles.homes):
-                    launcher.start_vehicle(i, home, dict(scenario.vehicles.params))
-            if connections:
-                conns: dict | None = {i + 1: c for i, c in enumerate(connections)}
-                fleet = Fleet(conns, speed_factor=scenario.speed_factor, tlog_dir=out_dir / "tlogs")
-            else:
-                fleet = Fleet(
-                    count=scenario.vehicles.count,
-                    speed_factor=scenario.speed_factor,
-                    tlog_dir=out_dir / "tlogs",
-                )
-            await fleet.start()
-            await _wait_connected(fleet, launcher)
-            picture = Picture(
-                launcher.router, scenario.arena.name, speed_factor=scenario.speed_factor
-            )
-            truth = TruthRecorder(launcher.router, scenario.arena.name)
-            backend = cls(scenario, launcher, fleet, picture, truth)
-            await backend._wait_picture()
-            return backend
-        except BaseException:
-            if fleet is not None:
-                await fleet.close()
-            launcher.stop()
-            raise
+        speed_factor: float,
+        launcher: Launcher | None = None,
+    ) -> MavlinkBackend:
+        """Start the fleet, wait for every vehicle and the world's first target."""
+        await fleet.start()
+        await _wait_connected(fleet, launcher)
+        picture = Picture(session, arena, speed_factor=speed_factor)
+        truth = TruthFeed(session, arena)
+        sysids = sorted(v.sysid for v in fleet)
+        backend = cls(
+            fleet, picture, truth, speed_factor=speed_factor, sysids=sysids, launcher=launcher
+        )
+        await backend._wait_picture()
+        return backend
 
-    async def _wait_picture(self, timeout: float = 10.0) -> None:
+    async def _wait_picture(self) -> None:
         loop = asyncio.get_running_loop()
-        end = loop.time() + timeout
+        end = loop.time() + PICTURE_TIMEOUT_S
         while self.picture.snapshot().target() is None:
-            self.launcher.check()
+            self.check()
             if loop.time() > end:
-                raise LaunchError("the world published no target within 10 s")
+                raise UserError(
+                    f"the world published no target within {PICTURE_TIMEOUT_S:g} s"
+                )
             await asyncio.sleep(0.02)
 
     # ---- time -----------------------------------------------------------------------------
@@ -162,25 +186,26 @@ class SitlBackend:
     def _vehicle_clock(self) -> float | None:
         times = []
         for sysid, st in self.fleet.states.items():
-            linked = st.connected and st.vehicle_time_s is not None
-            if linked and (sysid not in self._offsets or not self._linked.get(sysid, False)):
-                self._offsets[sysid] = st.vehicle_time_s - self._now  # (re)align
+            vt = st.vehicle_time_s
+            linked = st.connected and vt is not None
+            if vt is not None and linked and not self._linked.get(sysid, False):
+                self._offsets[sysid] = vt - self._now  # (re)align
             self._linked[sysid] = linked
-            if linked:
-                times.append(st.vehicle_time_s - self._offsets[sysid])
+            if vt is not None and linked:
+                times.append(vt - self._offsets[sysid])
         return min(times) if times else None
 
-    def _slowest(self):
+    def _slowest(self) -> VehicleHandle | None:
         best, best_t = None, None
         for sysid, st in self.fleet.states.items():
-            if self._linked.get(sysid) and st.vehicle_time_s is not None:
-                t = st.vehicle_time_s - self._offsets[sysid]
+            vt = st.vehicle_time_s
+            if self._linked.get(sysid) and vt is not None:
+                t = vt - self._offsets[sysid]
                 if best_t is None or t < best_t:
                     best, best_t = self.fleet[sysid], t
         return best
 
     async def advance(self, dt: float) -> None:
-        """Let dt simulation seconds pass on the vehicles' clock."""
         loop = asyncio.get_running_loop()
         target = self._now + dt
         self._next_wall = max(self._next_wall + dt / self.k, loop.time())
@@ -196,7 +221,11 @@ class SitlBackend:
         self._next_wall = max(self._next_wall, loop.time() - dt / self.k)
 
     def check(self) -> None:
-        self.launcher.check()
+        if self.launcher is not None:
+            try:
+                self.launcher.check()
+            except LaunchError as e:
+                raise RunFault(str(e)) from None
 
     # ---- the GCS's view --------------------------------------------------------------------
     def hunters(self) -> list[HunterState]:
@@ -207,30 +236,56 @@ class SitlBackend:
             if s.position is not None and s.velocity is not None and s.connected:
                 self._last[sysid] = HunterState(sysid, s.position, s.velocity, in_air=s.in_air)
             if sysid not in self._last:
-                raise LaunchError(f"vehicle {sysid} has no position yet")
+                raise VehicleFault(sysid, "no position yet")
             out.append(self._last[sysid])
         return out
 
     def linked(self) -> dict[int, bool]:
         return {s: st.connected for s, st in self.fleet.states.items()}
 
-    def target(self) -> HuntTarget | None:
+    def vehicle_status(self) -> dict[int, VehicleStatus]:
+        out = {}
+        for sysid, st in self.fleet.states.items():
+            out[sysid] = VehicleStatus(
+                sysid=sysid,
+                linked=st.connected,
+                heartbeat_age_s=st.heartbeat_age_s,
+                mode=st.mode,
+                armed=st.armed,
+                landed_state=_LANDED.get(st.landed_state, "undefined"),  # type: ignore[arg-type]
+                position=None if st.position is None else np.array(st.position),
+                velocity=None if st.velocity is None else np.array(st.velocity),
+                battery_remaining=None if st.battery is None else st.battery.remaining,
+            )
+        return out
+
+    def target(self) -> TargetState | None:
         view = self.picture.snapshot().target()
         if view is None or view.stale:
             return None
-        return HuntTarget(np.array(view.estimate()), np.array(view.velocity))
+        return TargetState(np.array(view.estimate()), np.array(view.velocity))
 
     def obstacles(self) -> tuple[Obstacle, ...]:
         return tuple(o.estimate() for o in self.picture.snapshot().obstacles)
 
-    def modes(self) -> dict[int, str]:
-        return {
-            s: (st.mode.name.lower() if st.mode is not None else "")
-            for s, st in self.fleet.states.items()
-        }
+    def picture(self) -> PictureStatus:
+        snap = self.picture.snapshot()
+        view = snap.target()
+        reason = snap.stale_reason
+        age = None if view is None else view.age_s
+        return PictureStatus(age_s=age, stale=reason is not None, reason=reason or "")
+
+    def take_events(self) -> list[BackendEvent]:
+        out = []
+        while (event := self._events.get_nowait()) is not None:
+            text = _event_text(event)
+            if text is not None:
+                kind, line = text
+                out.append(BackendEvent(self._now, event.sysid, kind, line))  # type: ignore[arg-type]
+        return out
 
     def truth(self) -> dict[int, VehicleTruth]:
-        return self.truth_recorder.snapshot()
+        return self.truth_feed.snapshot() if self.truth_feed is not None else {}
 
     # ---- commands --------------------------------------------------------------------------
     def command(self, commands: Mapping[int, Command]) -> None:
@@ -238,13 +293,15 @@ class SitlBackend:
             v = self.fleet[sysid]
             if isinstance(cmd, PositionCommand):
                 v.set_position_target(
-                    tuple(cmd.position), tuple(cmd.velocity), tuple(cmd.acceleration), cmd.yaw
+                    _vec3(cmd.position), _vec3(cmd.velocity), _vec3(cmd.acceleration), cmd.yaw
                 )
             elif isinstance(cmd, AttitudeCommand):
-                v.set_attitude_target(tuple(cmd.q_ned), cmd.thrust)
+                q = cmd.q_ned
+                v.set_attitude_target((float(q[0]), float(q[1]), float(q[2]), float(q[3])),
+                                      cmd.thrust)
 
     async def takeoff_all(self, altitude: float, timeout: float = 60.0) -> None:
-        async def one(v):
+        async def one(v: VehicleHandle) -> None:
             await v.arm()
             await v.takeoff(altitude)
             # Vehicles boot in Hold and Takeoff -> Hold can pass between two 1 Hz heartbeats:
@@ -261,45 +318,128 @@ class SitlBackend:
                 f"holding at {altitude:.1f} m after takeoff",
             )
 
-        await asyncio.gather(*(one(v) for v in self.fleet))
+        await _each(self.fleet, one, "takeoff")
 
     async def start_offboard_all(self) -> None:
-        await asyncio.gather(*(v.start_offboard() for v in self.fleet))
+        await _each(self.fleet, lambda v: v.start_offboard(), "offboard")
 
-    async def land_all(self, timeout: float = 60.0) -> None:
-        async def one(v):
+    async def land_all(self, sysids: Sequence[int] | None = None, timeout: float = 60.0) -> None:
+        chosen = set(self.sysids if sysids is None else sysids)
+
+        async def one(v: VehicleHandle) -> None:
+            if v.sysid not in chosen:
+                return
             v.stop_setpoints()
-            if v.state.armed:
+            if v.state.armed and v.state.connected:
                 await v.land()
                 await v.wait_armed(False, timeout=timeout)
 
-        await asyncio.gather(*(one(v) for v in self.fleet))
+        await _each(self.fleet, one, "landing")
+
+    async def vehicle_command(
+        self, sysid: int, command: VehicleCommand, altitude: float | None = None
+    ) -> CommandOutcome:
+        v = self.fleet[sysid]
+        if command in ("hold", "land", "rtl", "kill"):
+            v.stop_setpoints()
+        seen = len(v.state.status_texts)
+        try:
+            if command == "arm":
+                await v.arm()
+            elif command == "disarm":
+                await v.disarm()
+            elif command == "kill":
+                await v.disarm(force=True)
+            elif command == "takeoff":
+                await v.takeoff(altitude if altitude is not None else 2.5)
+            elif command == "hold":
+                await v.hold()
+            elif command == "land":
+                await v.land()
+            elif command == "rtl":
+                await v.rtl()
+            else:
+                raise ValueError(f"unknown vehicle command {command!r}")
+        except CommandError as e:
+            result = e.result.name if e.result is not None else "NO_ACK"
+            return CommandOutcome(sysid, command, False, result, _refusal(v, seen))
+        except FleetError as e:
+            return CommandOutcome(sysid, command, False, "NOT_READY", str(e))
+        return CommandOutcome(sysid, command, True, "ACCEPTED")
+
+    async def get_param(self, sysid: int, name: str) -> float:
+        return (await self.fleet[sysid].get_param(name)).value
+
+    async def set_param(self, sysid: int, name: str, value: float) -> float:
+        return (await self.fleet[sysid].set_param(name, value)).value
+
+    def move_target(self, position: Sequence[float]) -> None:
+        raise BackendUnsupported("moving the target is not wired over zenoh yet")
 
     async def close(self) -> None:
         try:
+            self._events.close()
             self.picture.close()
-            self.truth_recorder.close()
+            if self.truth_feed is not None:
+                self.truth_feed.close()
             await self.fleet.close()
         finally:
-            self.launcher.stop()
+            if self.launcher is not None:
+                self.launcher.stop()
 
 
-async def _wait_connected(fleet: Fleet, launcher: Launcher) -> None:
+def _vec3(a: np.ndarray) -> tuple[float, float, float]:
+    return (float(a[0]), float(a[1]), float(a[2]))
+
+
+def _refusal(v: VehicleHandle, seen: int) -> str:
+    """The newest STATUSTEXT the vehicle sent since the command went out."""
+    texts = v.state.status_texts[seen:]
+    return texts[-1].text if texts else ""
+
+
+def _event_text(event: FleetEvent) -> tuple[str, str] | None:
+    if isinstance(event, StatusText):
+        return "statustext", f"[{event.severity_name}] {event.text}"
+    if isinstance(event, LinkLost):
+        return "link_lost", f"link lost ({event.silent_s:.1f} s silent)"
+    if isinstance(event, LinkBack):
+        return "link_back", f"link back after {event.outage_s:.1f} s"
+    if isinstance(event, ModeChanged):
+        new = event.new.label if event.new is not None else "unknown"
+        return "mode", f"mode {new}"
+    if isinstance(event, ArmedChanged):
+        return "armed", "armed" if event.armed else "disarmed"
+    if isinstance(event, LandedStateChanged):
+        name = _LANDED.get(LandedState(event.new), str(event.new))
+        return "landed", f"landed state {name}"
+    return None
+
+
+async def _each(fleet: Fleet, action, what: str) -> None:
+    """Run ``action`` on every vehicle at once; the first failure as a VehicleFault."""
+    results = await asyncio.gather(*(action(v) for v in fleet), return_exceptions=True)
+    for v, r in zip(fleet, results, strict=True):
+        if isinstance(r, FleetError | TimeoutError):
+            raise VehicleFault(v.sysid, f"{what}: {r}") from r
+        if isinstance(r, BaseException):
+            raise r
+
+
+async def _wait_connected(fleet: Fleet, launcher: Launcher | None) -> None:
     """Until every vehicle is ready, failing fast if a child dies (busy port, bad option)."""
     waiter = asyncio.ensure_future(fleet.wait_connected(timeout=CONNECT_TIMEOUT_S))
     try:
         while not waiter.done():
-            launcher.check()
+            if launcher is not None:
+                launcher.check()
             await asyncio.wait({waiter}, timeout=0.05)
-        waiter.result()
+        try:
+            waiter.result()
+        except FleetError as e:
+            raise UserError(f"vehicles not connected: {e}") from None
     finally:
         waiter.cancel()
 
 
-def _world_dict(scenario: Scenario) -> dict:
-    b = scenario.arena.bounds
-    return {
-        "bounds": {"lower": list(b.lower), "upper": list(b.upper)},
-        "target": dict(scenario.target),
-        "obstacles": [dict(o) for o in scenario.obstacles],
-    }
+__all__ = ["GCS_MESSAGE_RATES", "MavlinkBackend", "TruthFeed"]

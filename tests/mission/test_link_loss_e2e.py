@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 
 from gcs.fleet import LinkBack, LinkLost
-from mission.backends.mavlink import SitlBackend
+from mission.backends.mavlink import MavlinkBackend
 from mission.hunt import fly_hunt
+from mission.run import RunOptions, open_backend
 from mission.scenario import find_scenario, load_scenario, scenario_from_dict
 from mission.strategies import make_strategy
 
@@ -26,7 +27,8 @@ async def test_link_loss_mid_hunt(tmp_path):
     base["arena"]["name"] = "link-loss"
     scenario = scenario_from_dict(base, "fig7-link-loss")
     strategy = make_strategy(scenario)
-    backend = await SitlBackend.start(scenario, tmp_path)
+    backend = await open_backend(scenario, RunOptions(out_dir=tmp_path))
+    assert isinstance(backend, MavlinkBackend) and backend.launcher is not None
     seen: list = []
 
     async def collect(subscription) -> None:
