@@ -16,9 +16,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
+from protocol.constants import VEHICLE_RADIUS_M
 from protocol.payloads import Obstacle
-
-DEFAULT_VEHICLE_RADIUS_M = 0.25
 
 
 @dataclass(frozen=True)
@@ -59,7 +58,7 @@ def obstacle_distance(point: ArrayLike, obstacle: Obstacle) -> float:
 def check_obstacles(
     position: ArrayLike,
     obstacles: Iterable[Obstacle],
-    radius: float = DEFAULT_VEHICLE_RADIUS_M,
+    radius: float = VEHICLE_RADIUS_M,
     t: float | None = None,
 ) -> tuple[Hit, ...]:
     """The obstacles a vehicle sphere touches, nearest first.
@@ -82,7 +81,7 @@ def check_obstacles(
 def check_vehicles(
     position: ArrayLike,
     others: Mapping[int, ArrayLike] | Sequence[tuple[int, ArrayLike]],
-    radius: float = DEFAULT_VEHICLE_RADIUS_M,
+    radius: float = VEHICLE_RADIUS_M,
     other_radii: Mapping[int, float] | None = None,
 ) -> tuple[Hit, ...]:
     """The other vehicles a vehicle sphere touches, nearest first.
@@ -111,7 +110,7 @@ def check_collisions(
     position: ArrayLike,
     obstacles: Iterable[Obstacle],
     others: Mapping[int, ArrayLike] | Sequence[tuple[int, ArrayLike]],
-    radius: float = DEFAULT_VEHICLE_RADIUS_M,
+    radius: float = VEHICLE_RADIUS_M,
     t: float | None = None,
     other_radii: Mapping[int, float] | None = None,
 ) -> tuple[Hit, ...]:

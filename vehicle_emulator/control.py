@@ -12,7 +12,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .dynamics import GRAVITY
+from protocol.constants import STANDARD_GRAVITY as GRAVITY
+
 from .params import ParamStore
 from .rotation import (
     Quat,

@@ -25,7 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-STANDARD_GRAVITY = 9.80665
+from protocol.constants import STANDARD_GRAVITY
+
 _MIN_WIDTH_M = 1e-6
 
 

@@ -16,9 +16,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .rotation import Quat, Vec3, q_mul, q_normalized, q_rotate
+from protocol.constants import STANDARD_GRAVITY
+from protocol.frames import Quat, Vec3, quat_mul, quat_rotate
 
-GRAVITY = 9.80665
+from .rotation import q_normalized
+
 STEP_S = 1.0 / 250.0
 
 
@@ -39,7 +41,7 @@ class AirframeParams:
     @property
     def hover_throttle(self) -> float:
         """Per-motor command that balances weight: m g / (4 T_MAX)."""
-        return self.mass * GRAVITY / (4.0 * self.t_max)
+        return self.mass * STANDARD_GRAVITY / (4.0 * self.t_max)
 
 
 @dataclass
@@ -83,12 +85,12 @@ class QuadrotorModel:
         mz = p.q_max * (u0 + u1 - u2 - u3)
 
         # Translational dynamics (NED).
-        f_thrust = q_rotate(s.attitude, (0.0, 0.0, -thrust))
+        f_thrust = quat_rotate(s.attitude, (0.0, 0.0, -thrust))
         vx, vy, vz = s.velocity
         inv_m = 1.0 / p.mass
         ax = (f_thrust[0] - p.kdv * vx + external_force[0]) * inv_m
         ay = (f_thrust[1] - p.kdv * vy + external_force[1]) * inv_m
-        az = GRAVITY + (f_thrust[2] - p.kdv * vz + external_force[2]) * inv_m
+        az = STANDARD_GRAVITY + (f_thrust[2] - p.kdv * vz + external_force[2]) * inv_m
 
         # Rotational dynamics (body).
         wx, wy, wz = s.rates
@@ -105,7 +107,7 @@ class QuadrotorModel:
         wx, wy, wz = wx + dwx * dt, wy + dwy * dt, wz + dwz * dt
         px, py, pz = s.position
         px, py, pz = px + vx * dt, py + vy * dt, pz + vz * dt
-        dq = q_mul(s.attitude, (0.0, 0.5 * wx * dt, 0.5 * wy * dt, 0.5 * wz * dt))
+        dq = quat_mul(s.attitude, (0.0, 0.5 * wx * dt, 0.5 * wy * dt, 0.5 * wz * dt))
         q = q_normalized(tuple(a + b for a, b in zip(s.attitude, dq, strict=True)))
 
         on_ground = False

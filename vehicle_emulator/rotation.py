@@ -1,16 +1,25 @@
-"""Small-vector and quaternion math on plain float tuples.
+"""Small-vector math on plain float tuples, and the emulator's own quaternion helpers.
 
 The vehicle model steps at 250 Hz on 3-vectors; for arrays this small plain
 Python floats are several times faster than numpy calls. Quaternions are
 (w, x, y, z), Hamilton convention, rotating body FRD vectors into NED.
+
+Rotation formulas shared with the ground station (quaternion product,
+conjugate, rotation, ZYX Euler angles) live in :mod:`protocol.frames` and
+are re-exported here under the controller's short names; this module adds
+only what the control cascade alone needs (normalising, the shortest arc,
+a quaternion from a rotation matrix's columns).
 """
 
 from __future__ import annotations
 
 import math
 
-Vec3 = tuple[float, float, float]
-Quat = tuple[float, float, float, float]
+from protocol.frames import Quat, Vec3
+from protocol.frames import euler_from_quat as q_to_euler
+from protocol.frames import quat_conj as q_conj
+from protocol.frames import quat_mul as q_mul
+from protocol.frames import quat_rotate as q_rotate
 
 
 def add(a: Vec3, b: Vec3) -> Vec3:
@@ -48,21 +57,6 @@ def normalized(a: Vec3) -> Vec3:
     return (a[0] / n, a[1] / n, a[2] / n)
 
 
-def q_mul(p: Quat, q: Quat) -> Quat:
-    pw, px, py, pz = p
-    qw, qx, qy, qz = q
-    return (
-        pw * qw - px * qx - py * qy - pz * qz,
-        pw * qx + px * qw + py * qz - pz * qy,
-        pw * qy - px * qz + py * qw + pz * qx,
-        pw * qz + px * qy - py * qx + pz * qw,
-    )
-
-
-def q_conj(q: Quat) -> Quat:
-    return (q[0], -q[1], -q[2], -q[3])
-
-
 def q_normalized(q: Quat) -> Quat:
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     if n < 1e-12:
@@ -73,46 +67,6 @@ def q_normalized(q: Quat) -> Quat:
 def q_canonical(q: Quat) -> Quat:
     """The same rotation with w >= 0 (the shorter way round)."""
     return q if q[0] >= 0.0 else (-q[0], -q[1], -q[2], -q[3])
-
-
-def q_rotate(q: Quat, v: Vec3) -> Vec3:
-    """Rotate v by q (body -> world)."""
-    w, x, y, z = q
-    # v + 2 w (u x v) + 2 u x (u x v), u = (x, y, z)
-    tx = 2.0 * (y * v[2] - z * v[1])
-    ty = 2.0 * (z * v[0] - x * v[2])
-    tz = 2.0 * (x * v[1] - y * v[0])
-    return (
-        v[0] + w * tx + (y * tz - z * ty),
-        v[1] + w * ty + (z * tx - x * tz),
-        v[2] + w * tz + (x * ty - y * tx),
-    )
-
-
-def q_rotate_inv(q: Quat, v: Vec3) -> Vec3:
-    """Rotate v by the inverse of q (world -> body)."""
-    return q_rotate(q_conj(q), v)
-
-
-def q_from_euler(roll: float, pitch: float, yaw: float) -> Quat:
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return (
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    )
-
-
-def q_to_euler(q: Quat) -> Vec3:
-    w, x, y, z = q
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    s = max(-1.0, min(1.0, 2.0 * (w * y - z * x)))
-    pitch = math.asin(s)
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return (roll, pitch, yaw)
 
 
 def q_from_two_vectors(a: Vec3, b: Vec3) -> Quat:
@@ -152,5 +106,23 @@ def clamp(v: float, lo: float, hi: float) -> float:
     return lo if v < lo else hi if v > hi else v
 
 
-def wrap_pi(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
+__all__ = [
+    "Quat",
+    "Vec3",
+    "add",
+    "clamp",
+    "cross",
+    "dot",
+    "norm",
+    "normalized",
+    "q_canonical",
+    "q_conj",
+    "q_from_dcm_columns",
+    "q_from_two_vectors",
+    "q_mul",
+    "q_normalized",
+    "q_rotate",
+    "q_to_euler",
+    "scale",
+    "sub",
+]

@@ -4,8 +4,10 @@ Runs inside the vehicle process, between the model and the zenoh WorldLink.
 Every ``UPDATE_DIVIDER`` steps (25 Hz simulation time) it publishes this
 vehicle's truth, reads the neighbours' and the obstacles, recomputes the
 downwash force felt here (held constant in between) and checks for contact.
-Frames: the world is ENU; the model is NED around its home, so this is the
-one place in the emulator that maps between the two (home offset, axis swap).
+Frames: the world is ENU; the model is NED around its home (on the ground at
+``home_en``). This is the one place in the emulator that maps the model into
+the world ENU frame (telemetry only offsets north/east for the geodetic
+projection of GLOBAL_POSITION_INT); the formulas are :mod:`protocol.frames`'.
 """
 
 from __future__ import annotations
@@ -14,13 +16,13 @@ import logging
 
 import numpy as np
 
+from protocol.frames import Vec3, ned_to_enu, point_ned_to_enu
 from protocol.mavlink import mavlink
 from protocol.payloads import VehicleTruth
 
 from .collision import check_collisions
 from .downwash import DEFAULT_PARAMS, DownwashParams, accumulate_exposure, downwash_magnitudes
 from .dynamics import STEP_S
-from .rotation import Vec3
 from .vehicle import VehicleModel
 from .world_link import WorldLink
 
@@ -49,8 +51,8 @@ class WorldCoupling:
         self._steps = 0
 
     def position_enu(self, v: VehicleModel) -> Vec3:
-        x, y, z = v.state.position
-        return (self.home_en[0] + y, self.home_en[1] + x, -z)
+        east, north = self.home_en
+        return point_ned_to_enu(v.state.position, (east, north, 0.0))
 
     def external_force(self, v: VehicleModel) -> Vec3:
         """Force on the vehicle (NED, N): the downwash pushes down, +z."""
@@ -97,12 +99,11 @@ class WorldCoupling:
 
     def truth(self, v: VehicleModel, own: Vec3) -> VehicleTruth:
         s = v.state
-        vx, vy, vz = s.velocity
         return VehicleTruth(
             t=v.now,
             sysid=self.sysid,
             position=own,
-            velocity=(vy, vx, -vz),
+            velocity=ned_to_enu(s.velocity),
             thrust_n=v.body.params.t_max * sum(s.motors),
             mass_kg=v.body.params.mass,
             radius_m=v.params["SIM_VEH_RADIUS"],

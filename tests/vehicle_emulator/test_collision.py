@@ -7,16 +7,16 @@ import math
 import numpy as np
 import pytest
 
+from protocol.constants import VEHICLE_RADIUS_M
 from protocol.payloads import Obstacle
 from vehicle_emulator.collision import (
-    DEFAULT_VEHICLE_RADIUS_M,
     check_collisions,
     check_obstacles,
     check_vehicles,
     obstacle_distance,
 )
 
-R = DEFAULT_VEHICLE_RADIUS_M
+R = VEHICLE_RADIUS_M
 PILLAR = Obstacle.cylinder("pillar", 2.5, 2.5, radius=0.5, height=10.0)  # the paper's Fig. 6
 BALL = Obstacle.sphere("ball", (0.0, 0.0, 5.0), 1.0)
 CRATE = Obstacle.box("crate", (-5.0, 0.0, 1.0), (1.0, 2.0, 1.0))

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from protocol.constants import STANDARD_GRAVITY
 from vehicle_emulator.downwash import (
     DEFAULT_PARAMS,
-    STANDARD_GRAVITY,
     DownwashParams,
     accumulate_exposure,
     downwash_force,

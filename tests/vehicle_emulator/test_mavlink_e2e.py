@@ -12,6 +12,7 @@ import time
 
 import pytest
 
+from protocol.frames import quat_from_euler
 from protocol.geodesy import GeoOrigin
 from protocol.mavlink import mavlink
 from protocol.px4 import DEFAULT_ORIGIN, FlightMode, MainMode
@@ -22,7 +23,6 @@ from tests.mavclient import (
     position_target,
     velocity_target,
 )
-from vehicle_emulator.rotation import q_from_euler
 
 M = mavlink
 SPEED = 4.0
@@ -76,7 +76,7 @@ def test_attitude_setpoints_at_hover_thrust_hold_altitude(processes, client):
     c = client(0)
     takeoff(c)
     hover = 1.0 * 9.80665 / (4 * 5.0)  # m g / (4 T_MAX) of the default airframe
-    level = q_from_euler(0.0, 0.0, 0.0)
+    level = quat_from_euler(0.0, 0.0, 0.0)
     stream = start_offboard(c, lambda: attitude_target(1, level, hover), rate_hz=50)
     with stream:
         z0 = c.wait("LOCAL_POSITION_NED", 5).z

@@ -6,10 +6,11 @@ import math
 
 import pytest
 
+from protocol.constants import STANDARD_GRAVITY as GRAVITY
 from protocol.px4 import FlightMode, MainMode
 from vehicle_emulator.commander import ACCEPTED, TEMPORARILY_REJECTED
 from vehicle_emulator.control import TrajectorySetpoint, mix
-from vehicle_emulator.dynamics import GRAVITY, STEP_S, AirframeParams, QuadrotorModel
+from vehicle_emulator.dynamics import STEP_S, AirframeParams, QuadrotorModel
 from vehicle_emulator.vehicle import VehicleModel
 
 
