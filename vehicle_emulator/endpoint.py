@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 from protocol.geodesy import GeoOrigin
 from protocol.mavlink import mavlink
+from protocol.px4 import decode_custom_mode
 
 from . import commander as cmdr
 from .control import AttitudeSetpoint, RatesSetpoint, TrajectorySetpoint
@@ -28,12 +29,32 @@ M = mavlink
 NAN = math.nan
 
 # SET_POSITION_TARGET_LOCAL_NED type_mask bits (1 = ignore).
-_POS = (1, 2, 4)
-_VEL = (8, 16, 32)
-_ACC = (64, 128, 256)
-_FORCE = 512
-_YAW = 1024
-_YAW_RATE = 2048
+_POS = (
+    M.POSITION_TARGET_TYPEMASK_X_IGNORE,
+    M.POSITION_TARGET_TYPEMASK_Y_IGNORE,
+    M.POSITION_TARGET_TYPEMASK_Z_IGNORE,
+)
+_VEL = (
+    M.POSITION_TARGET_TYPEMASK_VX_IGNORE,
+    M.POSITION_TARGET_TYPEMASK_VY_IGNORE,
+    M.POSITION_TARGET_TYPEMASK_VZ_IGNORE,
+)
+_ACC = (
+    M.POSITION_TARGET_TYPEMASK_AX_IGNORE,
+    M.POSITION_TARGET_TYPEMASK_AY_IGNORE,
+    M.POSITION_TARGET_TYPEMASK_AZ_IGNORE,
+)
+_FORCE = M.POSITION_TARGET_TYPEMASK_FORCE_SET
+_YAW = M.POSITION_TARGET_TYPEMASK_YAW_IGNORE
+_YAW_RATE = M.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE
+# SET_ATTITUDE_TARGET type_mask bits (1 = ignore).
+_BODY_RATES = (
+    M.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE,
+    M.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE,
+    M.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE,
+)
+_THRUST = M.ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE
+_ATTITUDE = M.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE
 _MAX_POS_M = 1.0e4
 _MAX_VEL = 50.0
 _MAX_ACC = 50.0
@@ -269,7 +290,7 @@ class MessageHandler:
 
     def on_set_attitude_target(self, link: Link, m) -> None:
         mask = m.type_mask
-        if mask & 64:
+        if mask & _THRUST:
             raise Rejected("attitude setpoint without thrust")
         thrust = m.thrust
         if not (math.isfinite(thrust) and 0.0 <= thrust <= 1.0):
@@ -277,10 +298,10 @@ class MessageHandler:
         rates = tuple(
             0.0 if mask & bit else _checked(r, _MAX_RATE, "body rate")
             for bit, r in zip(
-                (1, 2, 4), (m.body_roll_rate, m.body_pitch_rate, m.body_yaw_rate), strict=True
+                _BODY_RATES, (m.body_roll_rate, m.body_pitch_rate, m.body_yaw_rate), strict=True
             )
         )
-        if mask & 128:
+        if mask & _ATTITUDE:
             self.v.offboard_setpoint(RatesSetpoint(rates, thrust))
             return
         q = tuple(m.q)
@@ -289,13 +310,16 @@ class MessageHandler:
         n = math.sqrt(sum(c * c for c in q))
         if not 0.9 <= n <= 1.1:
             raise Rejected(f"attitude quaternion norm {n:.3f}")
-        yawspeed = NAN if mask & 4 else rates[2]
+        yawspeed = NAN if mask & _BODY_RATES[2] else rates[2]
         self.v.offboard_setpoint(AttitudeSetpoint(q_normalized(q), thrust, yawspeed))
 
     def on_set_mode(self, link: Link, m) -> None:
         if m.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
-            c = m.custom_mode
-            self.v.commander.set_mode((c >> 16) & 0xFF, (c >> 24) & 0xFF, self.v.state, self.v.now)
+            mode = decode_custom_mode(m.custom_mode)
+            if mode is None:
+                log.info("SET_MODE: unknown PX4 custom mode 0x%08x ignored", m.custom_mode)
+                return
+            self.v.commander.set_mode(mode.main, mode.sub, self.v.state, self.v.now)
 
     # -- commands --
     def on_command_long(self, link: Link, m) -> None:
