@@ -6,12 +6,13 @@ import argparse
 import logging
 import sys
 
+from protocol.constants import check_speed_factor
 from protocol.geodesy import parse_origin
 from protocol.px4 import DEFAULT_ORIGIN
 from protocol.zenoh_session import ZenohConfigError, ZenohOptions, add_zenoh_arguments
 
 from .params import ParamError, ParamStore
-from .process import PortInUse, VehicleConfig, VehicleProcess, speed_ok
+from .process import PortInUse, VehicleConfig, VehicleProcess
 from .world_coupling import WorldCoupling
 from .world_link import WorldLink
 
@@ -95,8 +96,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     if not 0 <= args.instance <= 249:
         parser.error(f"--instance must be in 0..249, got {args.instance}")
-    if not speed_ok(args.speed):
-        parser.error(f"--speed must be in 0.05..1000, got {args.speed}")
+    try:
+        check_speed_factor(args.speed)
+    except ValueError as exc:
+        parser.error(f"--speed {exc}")
     store = ParamStore()
     params: dict[str, float] = {}
     for assignment in args.param:

@@ -9,7 +9,6 @@ step, so incoming setpoints are applied within one step.
 from __future__ import annotations
 
 import logging
-import math
 import select
 import signal
 import socket
@@ -198,10 +197,6 @@ class VehicleProcess:
                     continue  # ICMP errors from earlier sends surface here
                 for msg in link.parse(data, addr):
                     self.handler.handle(link, msg)
-
-
-def speed_ok(speed: float) -> bool:
-    return math.isfinite(speed) and 0.05 <= speed <= 1000.0
 
 
 __all__ = ["PortInUse", "VehicleConfig", "VehicleProcess", "mavlink"]
