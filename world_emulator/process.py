@@ -34,6 +34,7 @@ import numpy as np
 import zenoh
 
 from protocol import keys
+from protocol.constants import WORLD_RATE_HZ, check_speed_factor
 from protocol.payloads import Obstacle, PayloadError, TargetSample, VehicleTruth, decode, encode
 from protocol.zenoh_session import (
     RejectLog,
@@ -49,7 +50,6 @@ from world_emulator.world import StaticTarget, TargetState, WorldDescription, Wo
 log = logging.getLogger("world_emulator.process" if __name__ == "__main__" else __name__)
 
 PROG = "uav-hunt world"
-RATE_HZ = 20.0
 OBSTACLE_PERIOD_S = 0.5
 HUNTER_TIMEOUT_S = 1.0
 WORLD_ID = "0"
@@ -65,12 +65,14 @@ class WorldRunner:
         world: WorldDescription,
         *,
         speed_factor: float = 1.0,
-        rate_hz: float = RATE_HZ,
+        rate_hz: float = WORLD_RATE_HZ,
         obstacle_period_s: float = OBSTACLE_PERIOD_S,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
-        if not (math.isfinite(speed_factor) and speed_factor > 0):
-            raise ValueError(f"speed factor must be > 0, got {speed_factor}")
+        try:
+            check_speed_factor(speed_factor)
+        except ValueError as exc:
+            raise ValueError(f"speed factor {exc}") from None
         self.arena = keys.validate_arena(arena)
         self.world = world
         self.speed_factor = speed_factor
@@ -243,8 +245,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         keys.validate_arena(args.arena)
     except keys.InvalidName as exc:
         return _fail(f"--arena: {exc}")
-    if not (math.isfinite(args.speed) and args.speed > 0):
-        return _fail(f"--speed: must be > 0, got {args.speed}")
+    try:
+        check_speed_factor(args.speed)
+    except ValueError as exc:
+        return _fail(f"--speed: {exc}")
     if not (math.isfinite(args.obstacle_period) and args.obstacle_period > 0):
         return _fail(f"--obstacle-period: must be > 0, got {args.obstacle_period}")
     if args.world_file:
