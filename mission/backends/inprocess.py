@@ -6,8 +6,9 @@ memory: commands go into each VehicleModel's offboard input exactly as the
 vehicle process would apply a SET_POSITION_TARGET_LOCAL_NED or
 SET_ATTITUDE_TARGET; the vehicles share their truth through a LocalWorld
 in place of zenoh, with the same WorldCoupling (downwash, collisions). This
-backend is the in-memory counterpart of the MAVLink boundary, so it is the
-one place outside the fleet that maps world ENU to each vehicle's local NED.
+backend is the in-memory stand-in of the MAVLink boundary (gcs.fleet.frames):
+it is where world ENU meets each vehicle's local NED when no MAVLink is in
+between, and it applies the same formulas, :mod:`protocol.frames`'.
 """
 
 from __future__ import annotations
@@ -31,6 +32,14 @@ from mission.backends.contract import (
     VehicleStatus,
 )
 from mission.errors import VehicleFault
+from protocol.constants import WORLD_RATE_HZ
+from protocol.frames import (
+    enu_to_ned,
+    ned_to_enu,
+    point_enu_to_ned,
+    point_ned_to_enu,
+    yaw_enu_to_ned,
+)
 from protocol.mavlink import mavlink
 from protocol.payloads import Obstacle, VehicleTruth
 from protocol.px4 import FlightMode, MainMode
@@ -45,8 +54,12 @@ from world_emulator.world import TargetState, WorldDescription
 
 log = logging.getLogger(__name__)
 
-WORLD_TICK_S = 0.05  # the world process's 20 Hz
+WORLD_TICK_S = 1.0 / WORLD_RATE_HZ  # the world process's publish period
 NAN = math.nan
+
+
+def _vec3(v) -> tuple[float, float, float]:
+    return (float(v[0]), float(v[1]), float(v[2]))
 
 
 _LANDED: dict[int, LandedState] = {
@@ -150,10 +163,11 @@ class InProcessBackend:
 
     # ---- what the GCS sees ------------------------------------------------------------
     def _enu(self, sysid: int, v: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
-        e, n = self.homes[sysid - 1]
-        x, y, z = v.state.position
-        vx, vy, vz = v.state.velocity
-        return np.array([e + y, n + x, -z]), np.array([vy, vx, -vz])
+        home = (*self.homes[sysid - 1], 0.0)  # local NED origin: home, on the ground
+        return (
+            np.array(point_ned_to_enu(v.state.position, home)),
+            np.array(ned_to_enu(v.state.velocity)),
+        )
 
     def hunters(self) -> list[HunterState]:
         out = []
@@ -203,15 +217,13 @@ class InProcessBackend:
     def command(self, commands: Mapping[int, Command]) -> None:
         for sysid, cmd in commands.items():
             v = self.vehicles[sysid]
-            e, n = self.homes[sysid - 1]
+            home = (*self.homes[sysid - 1], 0.0)
             if isinstance(cmd, PositionCommand):
-                p, vel, acc = cmd.position, cmd.velocity, cmd.acceleration
-                yaw = NAN if cmd.yaw is None else (math.pi / 2 - cmd.yaw)
                 sp = TrajectorySetpoint(
-                    (float(p[1] - n), float(p[0] - e), float(-p[2])),
-                    (float(vel[1]), float(vel[0]), float(-vel[2])),
-                    (float(acc[1]), float(acc[0]), float(-acc[2])),
-                    yaw,
+                    point_enu_to_ned(_vec3(cmd.position), home),
+                    enu_to_ned(_vec3(cmd.velocity)),
+                    enu_to_ned(_vec3(cmd.acceleration)),
+                    NAN if cmd.yaw is None else yaw_enu_to_ned(float(cmd.yaw)),
                 )
                 v.offboard_setpoint(sp)
             elif isinstance(cmd, AttitudeCommand):
