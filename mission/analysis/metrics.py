@@ -27,6 +27,26 @@ the vehicles reached their starts, to ``hunt_end_t``) count. Definitions:
   is the sum of straight lines. ``lower_bound_note`` says which applied
   (``lower_bound_exact`` is False whenever any obstacle was ignored or a path could not be
   solved exactly and fell back to the straight line).
+- **capture_time_bound_s**: the time-optimal capture bound under the scenario's ``v_max``
+  and ``a_max``. Each hunter's minimum time over its lower-bound path (length ``d``, the
+  same paths as ``lower_bound_m``), from rest to rest along a straight line of that length:
+  ``2 sqrt(d / a_max)`` when it never reaches ``v_max`` (``d <= v_max**2 / a_max``), else
+  ``d / v_max + v_max / a_max``; the slowest hunter's time plus ``capture.hold_s``. (A curved
+  path cannot be faster than the straight line of its length, so this stays a bound.) For a
+  *moving target* the vertex moves while a hunter flies to it: each hunter's time is the
+  first recorded hunt frame ``t_k`` at which the rest-to-rest time over its shortest path
+  (as above) from its hunt-start position to its vertex *as recorded at t_k* is at most
+  ``t_k - hunt_start_t`` (an intercept bound; it ignores matching the vertex's velocity on
+  arrival, a small effect at the figures' target speeds); no such frame: None. None
+  whenever ``lower_bound_m`` is None.
+- **rms_jerk_m_s3** per hunter: the RMS of the norm of the jerk of its recorded positions
+  over the hunt window. The positions (NaN bridged) are linearly resampled on a uniform
+  grid of step :data:`JERK_STEP_S` = 0.2 s (the paper's dt) from the hunt start, and the
+  jerk is the third finite difference ``(p3 - 3 p2 + 3 p1 - p0) / h**3`` (exact for a
+  cubic; the resampling step is the filter: it averages out sample jitter and sensor noise
+  that a third difference at the recording's own 20 Hz would amplify 64 times more). The
+  run's ``rms_jerk_m_s3`` is the RMS over every hunter and grid point (None with fewer than
+  four grid points).
 - **min_separation_m**: the minimum centre-to-centre distance between any two hunters over
   the hunt window (None for one hunter).
 - **min_obstacle_clearance_m**: the minimum over the hunt window, hunters and obstacles of
@@ -41,6 +61,7 @@ the vehicles reached their starts, to ``hunt_end_t``) count. Definitions:
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -61,6 +82,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
 log = logging.getLogger(__name__)
 _TOL = 1e-9
+JERK_STEP_S = 0.2  # the finite-difference step of the jerk (s): see the module docstring
 
 
 @dataclass(frozen=True)
@@ -81,6 +103,9 @@ class Metrics:
     min_separation_m: float | None = None
     min_obstacle_clearance_m: float | None = None
     mean_tracking_error_m: float | None = None
+    capture_time_bound_s: float | None = None
+    rms_jerk_m_s3: float | None = None
+    rms_jerk_by_vehicle_m_s3: dict[int, float | None] = field(default_factory=dict)
 
 
 def vertex_errors(recording: Recording) -> np.ndarray:
@@ -131,14 +156,71 @@ def _capture(
     return int(run_start[b]), b
 
 
+def min_travel_time(d: float | np.ndarray, v_max: float, a_max: float) -> np.ndarray:
+    """Minimum time (s) to travel ``d`` (m) from rest to rest under ``v_max``, ``a_max``:
+    ``2 sqrt(d / a)`` when ``v_max`` is never reached (``d <= v**2 / a``), else
+    ``d / v + v / a``."""
+    d = np.maximum(np.asarray(d, dtype=float), 0.0)
+    short = d <= v_max * v_max / a_max
+    return np.where(short, 2.0 * np.sqrt(d / a_max), d / v_max + v_max / a_max)
+
+
+def _static_cylinders(recording: Recording, t0: float) -> tuple[list[Cylinder], int]:
+    cylinders: list[Cylinder] = []
+    ignored = 0
+    for o in recording.obstacles_at(t0):
+        if o.kind == "cylinder" and not o.is_moving:
+            cylinders.append(from_payload(o))  # type: ignore[arg-type]
+        else:
+            ignored += 1
+    return cylinders, ignored
+
+
+def _shortest(start: np.ndarray, goal: np.ndarray, cylinders: list[Cylinder]) -> float:
+    try:
+        return float(shortest_path_around_cylinders(start, goal, cylinders))
+    except ValueError:
+        return float(np.linalg.norm(goal - start))
+
+
+def _capture_time_bound(
+    recording: Recording, scenario: Scenario, idx: np.ndarray, distances: np.ndarray
+) -> float | None:
+    """:data:`capture_time_bound_s` (module docstring), from the lower bound's paths."""
+    v_max, a_max = float(scenario.limits.v_max), float(scenario.limits.a_max)
+    hold = float(scenario.capture.hold_s)
+    if not scenario.target_moves:
+        return float(np.max(min_travel_time(distances, v_max, a_max))) + hold
+    times = recording.times[idx]
+    starts = recording.positions[idx[0]]
+    vertices = recording.vertices[idx]
+    t0 = float(times[0])
+    cylinders, _ = _static_cylinders(recording, t0)
+    worst = 0.0
+    for i in range(starts.shape[0]):
+        found = None
+        for k in range(times.size):
+            goal = vertices[k, i]
+            if not np.all(np.isfinite(goal)):
+                continue
+            d = _shortest(starts[i], goal, cylinders)
+            if float(min_travel_time(d, v_max, a_max)) <= times[k] - t0 + _TOL:
+                found = float(times[k] - t0)
+                break
+        if found is None:
+            return None
+        worst = max(worst, found)
+    return worst + hold
+
+
 def _lower_bound(
     recording: Recording, scenario: Scenario, idx: np.ndarray
-) -> tuple[float | None, bool, str]:
+) -> tuple[float | None, bool, str, np.ndarray | None]:
     positions = recording.positions[idx]
     vertices = recording.vertices[idx]
     starts = positions[0]
     if not np.all(np.isfinite(starts)):
-        return None, False, "hunter positions unknown at the hunt start"
+        return None, False, "hunter positions unknown at the hunt start", None
     known = np.flatnonzero(np.all(np.isfinite(vertices), axis=(1, 2)))
     if known.size:
         goals = vertices[known[0]]
@@ -147,27 +229,22 @@ def _lower_bound(
         targets = recording.targets[idx]
         have = np.flatnonzero(np.all(np.isfinite(targets), axis=1))
         if have.size == 0:
-            return None, False, "no vertices and no target recorded"
+            return None, False, "no vertices and no target recorded", None
         target = targets[have[0]]
         verts = scenario.formation.vertices(target, recording.n_vehicles)
         goals = verts[assign_vertices(starts, verts, target)]
         source = "the formation around the first target position (cosine assignment)"
     t0 = float(recording.times[idx[0]])
-    cylinders: list[Cylinder] = []
-    ignored = 0
-    for o in recording.obstacles_at(t0):
-        if o.kind == "cylinder" and not o.is_moving:
-            cylinders.append(from_payload(o))  # type: ignore[arg-type]
-        else:
-            ignored += 1
-    total = 0.0
+    cylinders, ignored = _static_cylinders(recording, t0)
+    distances = np.zeros(len(starts))
     fallbacks: list[str] = []
     for i in range(len(starts)):
         try:
-            total += shortest_path_around_cylinders(starts[i], goals[i], cylinders)
+            distances[i] = shortest_path_around_cylinders(starts[i], goals[i], cylinders)
         except ValueError as exc:
             fallbacks.append(f"sysid {recording.sysids[i]}: {exc}")
-            total += float(np.linalg.norm(goals[i] - starts[i]))
+            distances[i] = float(np.linalg.norm(goals[i] - starts[i]))
+    total = float(distances.sum())
     if not cylinders:
         note = "straight lines"
     else:
@@ -178,7 +255,28 @@ def _lower_bound(
         note += "; straight line for " + "; ".join(fallbacks)
     note += f"; goals: {source}"
     exact = not ignored and not fallbacks
-    return total, exact, note
+    return total, exact, note, distances
+
+
+def jerk(times: np.ndarray, positions: np.ndarray, step: float = JERK_STEP_S) -> np.ndarray:
+    """(G-3, N) jerk norm of (H, N, 3) positions at ``times`` (H,): linear resampling on a
+    uniform grid of ``step`` from ``times[0]``, then the third finite difference. Empty
+    (0, N) with fewer than four grid points."""
+    p = _forward_fill(np.asarray(positions, dtype=float))
+    n = p.shape[1]
+    if times.size < 2 or not np.all(np.isfinite(p)):
+        return np.zeros((0, n))
+    span = float(times[-1] - times[0])
+    g = int(math.floor(span / step + _TOL)) + 1
+    if g < 4:
+        return np.zeros((0, n))
+    grid = times[0] + step * np.arange(g)
+    res = np.empty((g, n, 3))
+    for i in range(n):
+        for c in range(3):
+            res[:, i, c] = np.interp(grid, times, p[:, i, c])
+    j = (res[3:] - 3.0 * res[2:-1] + 3.0 * res[1:-2] - res[:-3]) / step**3
+    return np.linalg.norm(j, axis=2)
 
 
 def _clearance(recording: Recording, idx: np.ndarray, positions: np.ndarray) -> float | None:
@@ -216,6 +314,7 @@ def compute_metrics(recording: Recording, scenario: Scenario) -> Metrics:
             path_length_m={s: 0.0 for s in sysids},
             final_vertex_error_m={s: None for s in sysids},
             lower_bound_note="no frames in the hunt window",
+            rms_jerk_by_vehicle_m_s3={s: None for s in sysids},
         )
     times = recording.times[idx]
     positions = recording.positions[idx]
@@ -231,7 +330,18 @@ def compute_metrics(recording: Recording, scenario: Scenario) -> Metrics:
         ok = np.flatnonzero(np.isfinite(errors[:, i]))
         final[s] = float(errors[ok[-1], i]) if ok.size else None
 
-    lower, exact, note = _lower_bound(recording, scenario, idx)
+    lower, exact, note, distances = _lower_bound(recording, scenario, idx)
+    time_bound = (
+        _capture_time_bound(recording, scenario, idx, distances) if distances is not None else None
+    )
+    jerks = jerk(times, positions)
+    if jerks.shape[0]:
+        rms_each = np.sqrt(np.mean(jerks**2, axis=0))
+        rms_by = {s: float(rms_each[i]) for i, s in enumerate(sysids)}
+        rms_all: float | None = float(np.sqrt(np.mean(jerks**2)))
+    else:
+        rms_by = {s: None for s in sysids}
+        rms_all = None
 
     separation: float | None = None
     n = recording.n_vehicles
@@ -263,4 +373,7 @@ def compute_metrics(recording: Recording, scenario: Scenario) -> Metrics:
         min_separation_m=separation,
         min_obstacle_clearance_m=_clearance(recording, idx, positions),
         mean_tracking_error_m=tracking,
+        capture_time_bound_s=time_bound,
+        rms_jerk_m_s3=rms_all,
+        rms_jerk_by_vehicle_m_s3=rms_by,
     )

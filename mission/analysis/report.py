@@ -4,12 +4,13 @@
 
     scenario (str), strategy (str), control (str), speed_factor (float), seed (int),
     captured (bool), capture_time_s (float | null), total_path_length_m (float),
-    lower_bound_m (float | null),
+    lower_bound_m (float | null), capture_time_bound_s (float | null),
     vehicles: [{sysid (int), path_length_m (float), final_vertex_error_m (float | null),
-                downwash_exposure_s (float), collided (bool)}, ...]   (in sysid order)
+                downwash_exposure_s (float), collided (bool),
+                rms_jerk_m_s3 (float | null)}, ...]   (in sysid order)
     min_separation_m (float | null), min_obstacle_clearance_m (float | null),
     collisions (int), downwash_exposure_s (float), mean_tracking_error_m (float | null),
-    wall_time_s (float | null)
+    rms_jerk_m_s3 (float | null), wall_time_s (float | null)
 
 Metric definitions: :mod:`mission.analysis.metrics`. The per-vehicle downwash and collision figures
 come from simulation truth (``hunt/<arena>/truth/vehicle/<sysid>``), passed in as a mapping
@@ -47,12 +48,14 @@ REPORT_FIELDS: tuple[str, ...] = (
     "capture_time_s",
     "total_path_length_m",
     "lower_bound_m",
+    "capture_time_bound_s",
     "vehicles",
     "min_separation_m",
     "min_obstacle_clearance_m",
     "collisions",
     "downwash_exposure_s",
     "mean_tracking_error_m",
+    "rms_jerk_m_s3",
     "wall_time_s",
 )
 VEHICLE_FIELDS: tuple[str, ...] = (
@@ -61,6 +64,7 @@ VEHICLE_FIELDS: tuple[str, ...] = (
     "final_vertex_error_m",
     "downwash_exposure_s",
     "collided",
+    "rms_jerk_m_s3",
 )
 
 # The seed paper's total trajectory lengths (m), by (scenario, strategy).
@@ -121,6 +125,7 @@ def build_report(
                 "final_vertex_error_m": _num(m.final_vertex_error_m.get(sysid)),
                 "downwash_exposure_s": exposure,
                 "collided": collided,
+                "rms_jerk_m_s3": _num(m.rms_jerk_by_vehicle_m_s3.get(sysid)),
             }
         )
     return {
@@ -133,12 +138,14 @@ def build_report(
         "capture_time_s": _num(m.capture_time_s),
         "total_path_length_m": float(m.total_path_length_m),
         "lower_bound_m": _num(m.lower_bound_m),
+        "capture_time_bound_s": _num(m.capture_time_bound_s),
         "vehicles": vehicles,
         "min_separation_m": _num(m.min_separation_m),
         "min_obstacle_clearance_m": _num(m.min_obstacle_clearance_m),
         "collisions": total_collisions,
         "downwash_exposure_s": total_exposure,
         "mean_tracking_error_m": _num(m.mean_tracking_error_m),
+        "rms_jerk_m_s3": _num(m.rms_jerk_m_s3),
         "wall_time_s": _num(wall_time_s),
     }
 

@@ -379,3 +379,91 @@ def test_metrics_are_fast_on_a_long_recording():
     m = compute_metrics(rec, sc)
     assert time.perf_counter() - t0 < 1.0
     assert m.captured and math.isfinite(m.min_obstacle_clearance_m)
+
+
+# ---------------------------------------------------------------------------------------------
+# capture-time bound and jerk
+
+
+def test_min_travel_time_rest_to_rest():
+    from mission.analysis.metrics import min_travel_time
+
+    # v_max 5, a_max 5: v_max reached beyond d = v**2 / a = 5 m
+    np.testing.assert_allclose(
+        min_travel_time(np.array([0.0, 1.25, 4.36, 5.0, 10.0, 20.0]), 5.0, 5.0),
+        [0.0, 1.0, 2.0 * math.sqrt(4.36 / 5.0), 2.0, 3.0, 5.0],
+        atol=1e-12,
+    )
+    assert float(min_travel_time(4.36, 5.0, 5.0)) == pytest.approx(1.8676, abs=1e-4)
+
+
+def test_capture_time_bound_static_target_is_the_slowest_hunter_plus_hold():
+    sc = scenario(2, hold_s=0.5)  # v_max 5, a_max 5
+    starts = np.array([[0.0, 0, 2], [3, 0, 2]])
+    goals = np.array([[0.0, 1.25, 2], [3, 0, 12]])  # 1.25 m (1.0 s) and 10 m (3.0 s)
+    m = compute_metrics(straight_run(sc, starts, goals), sc)
+    assert m.capture_time_bound_s == pytest.approx(3.0 + 0.5, abs=1e-12)
+
+
+def test_capture_time_bound_of_fig4():
+    sc = load_scenario(find_scenario("fig4"))
+    goals = Formation("tetrahedron", 1.0).vertices(np.array([0.0, 0, 3]), 4)
+    m = compute_metrics(straight_run(sc, FIG4_STARTS, goals, target=(0, 0, 3)), sc)
+    d = np.linalg.norm(goals - FIG4_STARTS, axis=1)  # 4.36 m each, never at v_max
+    assert m.capture_time_bound_s == pytest.approx(2.0 * math.sqrt(d.max() / 5.0) + 1.0, abs=1e-9)
+    assert m.capture_time_bound_s == pytest.approx(2.87, abs=0.01)
+
+
+def test_capture_time_bound_of_a_moving_target_is_an_intercept_time():
+    # the vertex runs away along x at 1 m/s from 5 m: reachable at T when
+    # (5 + T) / 5 + 5 / 5 <= T, i.e. T = 2.5 s; plus the 1 s hold
+    target = {"motion": "circle", "centre": [0, 0, 8], "radius": 4, "speed": 0.1}
+    sc = scenario(1, target=target, radius=0.3, hold_s=1.0)
+    rec = Recording(sc.sysids)
+    for k in range(60):
+        t = 0.1 * k
+        rec.append(t, "hunt", [[0.0, 0, 5]], None, [[5.0 + t, 0, 5]])
+    m = compute_metrics(rec, sc)
+    assert m.capture_time_bound_s == pytest.approx(2.5 + 1.0, abs=1e-9)
+    short = Recording(sc.sysids)  # the recording ends before the vertex can be reached
+    for k in range(20):
+        short.append(0.1 * k, "hunt", [[0.0, 0, 5]], None, [[5.0 + 0.1 * k, 0, 5]])
+    assert compute_metrics(short, sc).capture_time_bound_s is None
+
+
+def test_rms_jerk_exact_for_a_cubic_and_at_rest():
+    # hunter 1: x = t**3 (jerk 6 m/s^3), hunter 2 at rest; 20 Hz samples over 2 s of hunt;
+    # a violent flight to the start before the hunt does not count
+    sc = scenario(2)
+    rec = Recording(sc.sysids)
+    for k in range(10):
+        rec.append(0.05 * k, "to_start", [[(-1) ** k * 3.0, 0, 0], [0, 0, k]])
+    rec.mark_hunt_start(0.5)
+    for k in range(41):
+        t = 0.05 * k
+        rec.append(0.5 + t, "hunt", [[t**3, 0, 5], [3.0, 0, 2]], None, None)
+    m = compute_metrics(rec, sc)
+    assert m.rms_jerk_by_vehicle_m_s3[1] == pytest.approx(6.0, abs=1e-6)
+    assert m.rms_jerk_by_vehicle_m_s3[2] == pytest.approx(0.0, abs=1e-9)
+    assert m.rms_jerk_m_s3 == pytest.approx(math.sqrt((36.0 + 0.0) / 2.0), abs=1e-6)
+
+
+def test_rms_jerk_of_a_sine_and_too_short_a_hunt():
+    # x = sin(w t), w = 1 rad/s, sampled at the jerk step: the third difference of a sine
+    # over h is exactly (2 sin(w h / 2))**3 / h**3 times a shifted cosine
+    from mission.analysis.metrics import JERK_STEP_S, jerk
+
+    h = JERK_STEP_S
+    t = h * np.arange(200)
+    p = np.zeros((t.size, 1, 3))
+    p[:, 0, 0] = np.sin(t)
+    j = jerk(t, p)
+    gain = (2.0 * math.sin(h / 2.0)) ** 3 / h**3
+    expected = gain * np.abs(np.cos(t[:-3] + 1.5 * h))
+    np.testing.assert_allclose(j[:, 0], expected, atol=1e-9)
+    sc = scenario(1)
+    rec = Recording(sc.sysids)
+    for k in range(10):  # 0.45 s: fewer than four grid points
+        rec.append(0.05 * k, "hunt", [[k, 0, 5]], None, None)
+    m = compute_metrics(rec, sc)
+    assert m.rms_jerk_m_s3 is None and m.rms_jerk_by_vehicle_m_s3 == {1: None}

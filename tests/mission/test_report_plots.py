@@ -70,12 +70,14 @@ def test_report_has_exactly_the_fields_with_the_right_types(tmp_path):
         "capture_time_s",
         "total_path_length_m",
         "lower_bound_m",
+        "capture_time_bound_s",
         "vehicles",
         "min_separation_m",
         "min_obstacle_clearance_m",
         "collisions",
         "downwash_exposure_s",
         "mean_tracking_error_m",
+        "rms_jerk_m_s3",
         "wall_time_s",
     }
     path = write_report_json(report, tmp_path / "report.json")
@@ -93,6 +95,8 @@ def test_report_has_exactly_the_fields_with_the_right_types(tmp_path):
         "min_separation_m",
         "min_obstacle_clearance_m",
         "downwash_exposure_s",
+        "capture_time_bound_s",
+        "rms_jerk_m_s3",
         "wall_time_s",
     ):
         assert isinstance(back[key], float), key
@@ -107,6 +111,7 @@ def test_report_has_exactly_the_fields_with_the_right_types(tmp_path):
         assert isinstance(v["final_vertex_error_m"], float)
         assert isinstance(v["downwash_exposure_s"], float)
         assert isinstance(v["collided"], bool)
+        assert isinstance(v["rms_jerk_m_s3"], float) and v["rms_jerk_m_s3"] > 0
     assert [v["collided"] for v in back["vehicles"]] == [False, True, False, False]
     assert [v["downwash_exposure_s"] for v in back["vehicles"]] == [0.4, 1.1, 0.0, 0.0]
     m = compute_metrics(rec, sc)
