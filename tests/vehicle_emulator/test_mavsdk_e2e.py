@@ -58,9 +58,9 @@ async def test_mavsdk_takeoff_offboard_land(processes):
         assert pos.relative_altitude_m == pytest.approx(5.0, abs=0.3)
         assert await first(tel.subscribe_in_air(), lambda a: True, 5) is True
 
-        # Offboard: position 3 m north; the stream must run > 1 s before the switch.
+        # Offboard as MAVSDK's example does it: one setpoint, then start at once (PX4
+        # only asks that a setpoint arrived within COM_OF_LOSS_T).
         await off.set_position_ned(PositionNedYaw(3.0, 0.0, -5.0, 0.0))
-        await asyncio.sleep(1.5 / SPEED + 0.2)
         await off.start()
         await first(tel.subscribe_flight_mode(), lambda m: m == FlightMode.OFFBOARD, 5)
         peak = -math.inf
@@ -85,3 +85,29 @@ async def test_mavsdk_takeoff_offboard_land(processes):
         await first(tel.subscribe_landed_state(), lambda s: s == LandedState.ON_GROUND, 30)
         # Auto-disarm COM_DISARM_LAND (2 s) after touchdown.
         await first(tel.subscribe_armed(), lambda a: not a, 10)
+
+
+@pytest.mark.timeout(60)
+async def test_mavsdk_offboard_started_disarmed_flies_once_armed(processes):
+    """PX4 takes Offboard while disarmed (the intent is kept) and arming then flies it."""
+    processes.vehicle(1, speed=SPEED)
+    cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+    async with Mavsdk(cfg) as sdk:
+        await sdk.add_any_connection("udpin://127.0.0.1:14541")
+        system = await sdk.first_autopilot(timeout_s=15.0)
+        assert system is not None, "MAVSDK saw no autopilot"
+        tel, act, off = TelemetryAsync(system), ActionAsync(system), OffboardAsync(system)
+        await first(tel.subscribe_health(), lambda h: h.is_armable, 10)
+        await off.set_position_ned(PositionNedYaw(1.0, 2.0, -3.0, 0.0))
+        await off.start()
+        await first(tel.subscribe_flight_mode(), lambda m: m == FlightMode.OFFBOARD, 5)
+        assert await first(tel.subscribe_armed(), lambda a: True, 5) is False
+        await act.arm()
+
+        def there(pv):
+            p = pv.position
+            return math.dist((p.north_m, p.east_m, p.down_m), (1.0, 2.0, -3.0)) < 0.2
+
+        pv = await first(tel.subscribe_position_velocity_ned(), there, 30)
+        assert -pv.position.down_m == pytest.approx(3.0, abs=0.2)
+        assert await first(tel.subscribe_flight_mode(), lambda m: True, 5) == FlightMode.OFFBOARD
