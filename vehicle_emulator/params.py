@@ -49,7 +49,7 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("MPC_LAND_ALT1", _R, 10.0, 0.0, 122.0, "above: descend at MPC_Z_V_AUTO_DN"),
     ParamSpec("MPC_LAND_ALT2", _R, 5.0, 0.0, 122.0, "below: descend at MPC_LAND_SPEED"),
     ParamSpec("MPC_LAND_ALT3", _R, 1.0, 0.0, 122.0, "crawl height (no distance sensor: unused)"),
-    ParamSpec("MPC_LAND_CRWL", _R, 0.3, 0.1, 10.0, "crawl speed (unused without a distance sensor)"),
+    ParamSpec("MPC_LAND_CRWL", _R, 0.3, 0.1, 10.0, "crawl speed (no distance sensor: unused)"),
     ParamSpec("MPC_Z_V_AUTO_DN", _R, 1.5, 0.5, 4.0, "auto-mode descent velocity"),
     ParamSpec("MPC_Z_V_AUTO_UP", _R, 3.0, 0.5, 8.0, "auto-mode ascent velocity"),
     ParamSpec("MPC_TKO_SPEED", _R, 1.5, 1.0, 5.0, "takeoff climb speed"),

@@ -6,6 +6,7 @@ Rates are in simulation time, like PX4 SITL's streams under a speed factor.
 from __future__ import annotations
 
 import math
+import struct
 import time
 from dataclasses import dataclass, field
 
@@ -72,6 +73,45 @@ CAPABILITIES = (
     | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
 )
 FLIGHT_SW_VERSION = (1 << 24) | (15 << 16) | (0 << 8) | 255  # 1.15.0 release
+
+# PROTOCOL_VERSION (300) is in MAVLink's minimal.xml but not in pymavlink's common
+# dialect, so it is defined here (id, CRC extra 217 and wire layout of the XML).
+MAVLINK_MSG_ID_PROTOCOL_VERSION = 300
+PROTOCOL_VERSION_CRC_EXTRA = 217
+# PX4 (Mavlink::send_protocol_version) answers version 200, min 100, max 200, a zero spec
+# hash (PX4 has a TODO there) and 8 bytes of its mavlink library's git hash; the
+# emulator sends a fixed stand-in for the latter (it is informative only).
+LIBRARY_VERSION_HASH = bytes.fromhex("5ed32cee2eb03b7f")
+
+
+class ProtocolVersionMessage(M.MAVLink_message):
+    id = MAVLINK_MSG_ID_PROTOCOL_VERSION
+    msgname = "PROTOCOL_VERSION"
+    fieldnames = [
+        "version",
+        "min_version",
+        "max_version",
+        "spec_version_hash",
+        "library_version_hash",
+    ]
+    crc_extra = PROTOCOL_VERSION_CRC_EXTRA
+    unpacker = struct.Struct("<HHH8s8s")
+
+    def __init__(self, version: int, min_version: int, max_version: int, spec: bytes, lib: bytes):
+        M.MAVLink_message.__init__(self, self.id, self.msgname)
+        self._fieldnames = self.fieldnames
+        self.version, self.min_version, self.max_version = version, min_version, max_version
+        self.spec_version_hash, self.library_version_hash = spec, lib
+
+    def pack(self, mav, force_mavlink1: bool = False) -> bytes:
+        payload = self.unpacker.pack(
+            self.version,
+            self.min_version,
+            self.max_version,
+            self.spec_version_hash,
+            self.library_version_hash,
+        )
+        return self._pack(mav, self.crc_extra, payload, force_mavlink1=force_mavlink1)
 
 
 @dataclass
@@ -148,6 +188,7 @@ class TelemetryBuilder:
             M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: self.gps_global_origin,
             M.MAVLINK_MSG_ID_VFR_HUD: self.vfr_hud,
             M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self.autopilot_version,
+            MAVLINK_MSG_ID_PROTOCOL_VERSION: self.protocol_version,
         }
 
     def can_build(self, msg_id: int) -> bool:
@@ -347,6 +388,9 @@ class TelemetryBuilder:
             self.uid,
             list(self.uid.to_bytes(8, "little")) + [0] * 10,
         )
+
+    def protocol_version(self) -> M.MAVLink_message:
+        return ProtocolVersionMessage(200, 100, 200, bytes(8), LIBRARY_VERSION_HASH)
 
     def statustext(self, severity: int, text: str) -> M.MAVLink_message:
         return M.MAVLink_statustext_message(severity, text[:50].encode(), 0, 0)

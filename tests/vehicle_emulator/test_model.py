@@ -174,7 +174,8 @@ def test_rtl_returns_home_and_lands():
 
 
 def test_land_descends_fast_high_and_slow_near_the_ground():
-    """PX4: MPC_Z_V_AUTO_DN above MPC_LAND_ALT1, MPC_LAND_SPEED below MPC_LAND_ALT2, linear between."""
+    """PX4: MPC_Z_V_AUTO_DN above MPC_LAND_ALT1, MPC_LAND_SPEED below MPC_LAND_ALT2, linear
+    in between."""
     v = VehicleModel()
     assert v.commander.arm(v.state, v.now) == ACCEPTED
     assert v.commander.takeoff(v.state, v.now, 15.0, 0.0) == ACCEPTED
@@ -191,7 +192,9 @@ def test_land_descends_fast_high_and_slow_near_the_ground():
             demand, _ = v.commander.demand(v.state)
             commanded[marks[0]] = demand.velocity[2]
             flown[marks.pop(0)] = v.state.velocity[2]
-    assert commanded == pytest.approx({12.0: 1.5, 7.5: 1.1, 6.0: 0.86, 3.0: 0.7, 1.0: 0.7}, abs=0.01)
+    assert commanded == pytest.approx(
+        {12.0: 1.5, 7.5: 1.1, 6.0: 0.86, 3.0: 0.7, 1.0: 0.7}, abs=0.01
+    )
     # The velocity loop follows within a tenth of a metre per second (it lags the ramp).
     assert flown == pytest.approx(commanded, abs=0.1)
     assert flown[3.0] == pytest.approx(0.7, abs=0.02)
