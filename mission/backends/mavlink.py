@@ -184,16 +184,23 @@ class MavlinkBackend:
         return self._now
 
     def _vehicle_clock(self) -> float | None:
-        times = []
+        steady, joining = [], []
         for sysid, st in self.fleet.states.items():
             vt = st.vehicle_time_s
             linked = st.connected and vt is not None
-            if vt is not None and linked and not self._linked.get(sysid, False):
-                self._offsets[sysid] = vt - self._now  # (re)align
-            self._linked[sysid] = linked
             if vt is not None and linked:
-                times.append(vt - self._offsets[sysid])
-        return min(times) if times else None
+                if self._linked.get(sysid, False):
+                    steady.append(vt - self._offsets[sysid])
+                else:
+                    joining.append((sysid, vt))
+            self._linked[sysid] = linked
+        # A vehicle first seen, or back from a lost link, joins at the clock the others
+        # keep now (their slowest), so that it neither stalls nor rushes the clock.
+        now = max(self._now, min(steady)) if steady else self._now
+        for sysid, vt in joining:
+            self._offsets[sysid] = vt - now
+            steady.append(now)
+        return min(steady) if steady else None
 
     def _slowest(self) -> VehicleHandle | None:
         best, best_t = None, None

@@ -1,0 +1,129 @@
+"""HuntController: one GCS tick from strategy setpoints to vehicle commands."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pytest
+
+from gcs.hunt.controller import AttitudeCommand, HuntController, PositionCommand
+from gcs.hunt.obstacles import Obstacle
+from gcs.hunt.strategy import HunterState, Setpoint, TargetState
+
+GRAVITY = 9.80665
+
+
+class FixedStrategy:
+    """A strategy that asks each hunter to hold a fixed point (a stand-in, named as such)."""
+
+    replans = 0
+
+    def __init__(self, goals: dict[int, np.ndarray], acc: np.ndarray | None = None) -> None:
+        self.goals = goals
+        self.acc = np.zeros(3) if acc is None else acc
+        self.resets = 0
+
+    def reset(self) -> None:
+        self.resets += 1
+
+    def step(
+        self,
+        t: float,
+        hunters: Sequence[HunterState],
+        target: TargetState,
+        obstacles: Sequence[Obstacle],
+    ) -> list[Setpoint]:
+        return [
+            Setpoint(h.sysid, self.goals[h.sysid], np.zeros(3), self.acc, yaw=0.0)
+            for h in hunters
+        ]
+
+    def vertex_offsets(self) -> dict[int, np.ndarray]:
+        return {}
+
+    def start_plan_later(self, delay: float) -> None:
+        pass
+
+
+def _hunters(*positions: tuple[float, float, float]) -> list[HunterState]:
+    return [HunterState(i + 1, np.array(p)) for i, p in enumerate(positions)]
+
+
+TARGET = TargetState(np.array([0.0, 0.0, 5.0]))
+
+
+def test_position_mode_passes_the_setpoints_through():
+    goals = {1: np.array([1.0, 2.0, 3.0]), 2: np.array([-1.0, 0.5, 4.0])}
+    ctl = HuntController(FixedStrategy(goals, acc=np.array([0.1, 0.0, 0.0])), "position")
+    cmds = ctl.tick(0.0, 0.05, _hunters((0, 0, 3), (0, 0, 4)), TARGET, ())
+    assert set(cmds) == {1, 2}
+    for sysid, goal in goals.items():
+        cmd = cmds[sysid]
+        assert isinstance(cmd, PositionCommand)
+        np.testing.assert_array_equal(cmd.position, goal)
+        np.testing.assert_array_equal(cmd.acceleration, [0.1, 0.0, 0.0])
+        assert cmd.yaw == 0.0
+
+
+def test_attitude_mode_hovers_level_on_the_setpoint():
+    """At the setpoint, at rest: level attitude and hover thrust (0.5 for the 1 kg quad)."""
+    ctl = HuntController(FixedStrategy({1: np.array([0.0, 0.0, 3.0])}), "attitude")
+    cmd = ctl.tick(0.0, 0.02, _hunters((0, 0, 3)), TARGET, ())[1]
+    assert isinstance(cmd, AttitudeCommand)
+    assert cmd.thrust == pytest.approx(ctl.limits.hover_thrust, abs=1e-9)
+    # Body z (down) along NED down: no roll, no pitch.
+    w, x, y, _z = cmd.q_ned
+    roll_pitch = 2.0 * np.arcsin(np.clip(np.hypot(x, y), 0.0, 1.0))
+    assert roll_pitch == pytest.approx(0.0, abs=1e-9)
+    assert w**2 + x**2 + y**2 + _z**2 == pytest.approx(1.0)
+
+
+def test_attitude_mode_tilts_towards_a_setpoint_to_the_east():
+    """A goal 1 m east: the thrust vector leans east (ENU +x = NED +y: a positive roll)."""
+    ctl = HuntController(FixedStrategy({1: np.array([1.0, 0.0, 3.0])}), "attitude")
+    cmd = ctl.tick(0.0, 0.02, _hunters((0, 0, 3)), TARGET, ())[1]
+    w, x, y, z = cmd.q_ned
+    # Rotate body -z (thrust, FRD up) into NED.
+    r = np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+    thrust_ned = r @ np.array([0.0, 0.0, -1.0])
+    assert thrust_ned[1] > 0.1  # east component
+    assert abs(thrust_ned[0]) < 1e-9  # no north component
+    # Kpx * Kpv * 1 m = 2 m/s^2 east against g: tan(tilt) = 2 / g.
+    tilt = np.arctan2(np.hypot(thrust_ned[0], thrust_ned[1]), -thrust_ned[2])
+    gains = ctl.gains
+    assert tilt == pytest.approx(np.arctan2(gains.kpx * gains.kpv * 1.0, GRAVITY), abs=2e-3)
+
+
+def test_a_lost_hunter_gets_no_command_and_its_integrator_restarts():
+    goals = {1: np.array([0.0, 0.0, 3.5]), 2: np.array([0.0, 0.0, 4.5])}
+    ctl = HuntController(FixedStrategy(goals), "attitude")
+    hunters = _hunters((0, 0, 3), (0, 0, 4))
+    for k in range(20):
+        ctl.tick(k * 0.02, 0.02, hunters, TARGET, ())
+    wound = ctl._integral(2).copy()
+    assert np.linalg.norm(wound) > 0.0
+    cmds = ctl.tick(0.4, 0.02, hunters, TARGET, (), linked={1: True, 2: False})
+    assert set(cmds) == {1}
+    np.testing.assert_array_equal(ctl._integral(2), np.zeros(3))
+
+
+def test_reset_resets_the_strategy_and_the_integrators():
+    strategy = FixedStrategy({1: np.array([0.0, 0.0, 4.0])})
+    ctl = HuntController(strategy, "attitude")
+    ctl.tick(0.0, 0.02, _hunters((0, 0, 3)), TARGET, ())
+    assert np.linalg.norm(ctl._integral(1)) > 0.0
+    ctl.reset()
+    assert strategy.resets == 1
+    np.testing.assert_array_equal(ctl._integral(1), np.zeros(3))
+
+
+def test_unknown_control_mode_is_refused():
+    with pytest.raises(ValueError, match="position or attitude"):
+        HuntController(FixedStrategy({}), "velocity")  # type: ignore[arg-type]
