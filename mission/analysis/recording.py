@@ -1,8 +1,8 @@
 """The in-memory recording of a run (pure: no I/O but the CSV writer/reader).
 
 A :class:`Recording` is built frame by frame with :meth:`Recording.append`: simulation time
-``t`` (s, never decreasing), the run's ``phase`` (free text; the conventional names are
-``takeoff``, ``to_start``, ``hunt``, ``land``), hunter positions and velocities (N, 3) in the
+``t`` (s, never decreasing), the run's ``phase`` (free text; :mod:`mission.hunt` records
+``approach``, flying to the starts, and ``hunt``), hunter positions and velocities (N, 3) in the
 ENU world frame, the vertex each hunter is assigned to (N, 3; NaN rows while none), each
 vehicle's flight-mode name, and the target position (3,) (NaN when unknown). Rows follow
 ``sysids``. The arrays are exposed as read-only numpy views (no copy).

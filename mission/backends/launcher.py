@@ -23,7 +23,7 @@ from pathlib import Path
 
 from mission.errors import UserError
 from mission.scenario import Scenario
-from protocol.zenoh_session import close_quietly, host_router
+from protocol.zenoh_session import ZenohOptions, close_quietly, host_router
 
 log = logging.getLogger(__name__)
 
@@ -93,7 +93,8 @@ class Launcher:
         return self.endpoint
 
     def zenoh_args(self) -> list[str]:
-        return ["--zenoh-connect", self.endpoint] if self.endpoint else []
+        """The children's zenoh flags: connect to this launcher's router."""
+        return ZenohOptions(connect=(self.endpoint,)).to_argv() if self.endpoint else []
 
     def _spawn(self, name: str, args: Sequence[str]) -> Child:
         path = self.log_dir / f"{name}.log"
