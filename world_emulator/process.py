@@ -45,6 +45,7 @@ from protocol.zenoh_session import (
     close_quietly,
     open_session,
 )
+from world_emulator.schema import parse_world
 from world_emulator.world import StaticTarget, TargetState, WorldDescription, WorldError
 
 log = logging.getLogger("world_emulator.process" if __name__ == "__main__" else __name__)
@@ -193,20 +194,23 @@ class WorldRunner:
 
 
 def load_world_file(path: str | Path) -> WorldDescription:
-    """Read a JSON world file; raises WorldError naming the file."""
+    """Read a JSON world file (:mod:`world_emulator.schema`); raises WorldError naming the
+    file and the key."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise WorldError(f"{path}: cannot read: {exc.strerror or exc}") from None
+        raise WorldError("cannot read", str(exc.strerror or exc), source=str(path)) from None
+    except UnicodeDecodeError:
+        raise WorldError("cannot read", "not UTF-8 text", source=str(path)) from None
     try:
         data = json.loads(text)
     except ValueError as exc:
-        raise WorldError(f"{path}: not valid JSON: {exc}") from None
+        raise WorldError("not valid JSON", str(exc), source=str(path)) from None
     try:
-        return WorldDescription.from_dict(data)
+        return parse_world(data)
     except WorldError as exc:
-        raise WorldError(f"{path}: {exc}") from None
+        raise WorldError(exc.key, exc.problem, source=str(path)) from None
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -18,47 +18,50 @@ The analytic ones also have ``state_at(t)`` and ignore the state and the hunters
 Obstacles move in straight lines at their velocity and bounce (elastically) inside the
 arena bounds: ``obstacle_at(obstacle, t, bounds)``, exact for any ``t``.
 
-``WorldDescription`` is the world a world process runs, with ``from_dict`` for world files
-and the scenario loader.
+``WorldDescription`` is the world a world process runs; ``from_dict`` reads a world file's
+table through :mod:`world_emulator.schema` (the file schema, pydantic), which the scenario
+loader composes.
 """
 
 from __future__ import annotations
 
 import bisect
 import math
-from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from protocol.payloads import Obstacle, PayloadError, Vec3
+from protocol.payloads import Obstacle, Vec3
 
 _EPS = 1e-9
 
 
 class WorldError(ValueError):
-    """A world description that cannot be run; the message names the offending key."""
+    """A world description that cannot be run. ``str()`` is one line
+    ``"[<source>: ]<key>: <problem>"``; ``key`` is a dotted path from the world's root with
+    ``[i]`` for list items (``obstacles[1].kind``)."""
+
+    def __init__(self, key: str, problem: str, source: str | None = None) -> None:
+        self.key = key
+        self.problem = problem
+        self.source = source
+        text = f"{key}: {problem}" if source is None else f"{source}: {key}: {problem}"
+        super().__init__(text.replace("\n", " "))
 
 
 def _vec3(value: Any, name: str) -> Vec3:
-    try:
-        items = [float(v) for v in value]
-    except (TypeError, ValueError):
-        raise WorldError(f"{name}: expected 3 numbers, got {value!r}") from None
+    """``value`` as 3 floats (the models' invariant; files are checked by the schema)."""
+    items = tuple(float(v) for v in value)
     if len(items) != 3 or not all(math.isfinite(v) for v in items):
-        raise WorldError(f"{name}: expected 3 finite numbers, got {value!r}")
-    return (items[0], items[1], items[2])
+        raise WorldError(name, f"expected 3 finite numbers, got {value!r}")
+    return items  # type: ignore[return-value]
 
 
-def _number(value: Any, name: str, *, minimum: float | None = None, strict: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise WorldError(f"{name}: expected a finite number, got {value!r}")
-    value = float(value)
-    if minimum is not None and (value < minimum or (strict and value == minimum)):
-        raise WorldError(f"{name}: must be {'>' if strict else '>='} {minimum:g}, got {value:g}")
-    return value
+def _positive(value: float, name: str, *, zero: bool = False) -> None:
+    if not (value >= 0.0 if zero else value > 0.0):
+        raise WorldError(name, f"must be {'>=' if zero else '>'} 0, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -73,7 +76,7 @@ class Bounds:
         object.__setattr__(self, "upper", _vec3(self.upper, "bounds.upper"))
         for i in range(3):
             if not self.lower[i] < self.upper[i]:
-                raise WorldError(f"bounds: lower {self.lower} must be below upper {self.upper}")
+                raise WorldError("bounds", f"lower {self.lower} must be below upper {self.upper}")
 
     def contains(self, point: ArrayLike, margin: float = 0.0) -> bool:
         p = np.asarray(point, dtype=float)
@@ -144,11 +147,10 @@ class CircleTarget(_Analytic):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "centre", _vec3(self.centre, "target.centre"))
-        _number(self.radius, "target.radius", minimum=0.0, strict=True)
-        _number(self.speed, "target.speed", minimum=0.0)
-        _number(self.phase, "target.phase")
-        if isinstance(self.direction, bool) or self.direction not in (1, -1):
-            raise WorldError(f"target.direction: must be 1 or -1, got {self.direction!r}")
+        _positive(self.radius, "target.radius")
+        _positive(self.speed, "target.speed", zero=True)
+        if self.direction not in (1, -1):
+            raise WorldError("target.direction", f"must be 1 or -1, got {self.direction!r}")
 
     def state_at(self, t: float) -> TargetState:
         omega = self.direction * self.speed / self.radius
@@ -170,11 +172,11 @@ class WaypointLoopTarget(_Analytic):
     _starts: tuple[float, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        if isinstance(self.waypoints, str | bytes) or not len(self.waypoints):
-            raise WorldError("target.waypoints: expected a list of at least one point")
+        if not len(self.waypoints):
+            raise WorldError("target.waypoints", "expected a list of at least one point")
         points = tuple(_vec3(p, f"target.waypoints[{i}]") for i, p in enumerate(self.waypoints))
         object.__setattr__(self, "waypoints", points)
-        _number(self.speed, "target.speed", minimum=0.0, strict=True)
+        _positive(self.speed, "target.speed")
         # the loop's legs, without zero-length ones
         legs: list[tuple[Vec3, Vec3, float]] = []
         for i, a in enumerate(points):
@@ -229,13 +231,11 @@ class EvasiveTarget:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "start_position", _vec3(self.start_position, "target.start"))
-        _number(self.max_speed, "target.max_speed", minimum=0.0)
-        if not (isinstance(self.alert_radius, int | float) and self.alert_radius > 0):
-            raise WorldError(f"target.alert_radius: must be > 0, got {self.alert_radius!r}")
-        if not (isinstance(self.max_accel, int | float) and self.max_accel > 0):
-            raise WorldError(f"target.max_accel: must be > 0, got {self.max_accel!r}")
+        _positive(self.max_speed, "target.max_speed", zero=True)
+        _positive(self.alert_radius, "target.alert_radius")
+        _positive(self.max_accel, "target.max_accel")
         if not self.bounds.contains(self.start_position):
-            raise WorldError(f"target.start: {self.start_position} is outside the bounds")
+            raise WorldError("target.start", f"{self.start_position} is outside the bounds")
 
     def start(self) -> TargetState:
         return TargetState(0.0, self.start_position)
@@ -341,137 +341,6 @@ def obstacle_at(obstacle: Obstacle, t: float, bounds: Bounds) -> Obstacle:
 # the world description
 
 
-_TARGET_KEYS = {
-    "static": {"id", "motion", "position"},
-    "circle": {"id", "motion", "centre", "radius", "speed", "phase", "direction"},
-    "waypoints": {"id", "motion", "waypoints", "speed"},
-    "evasive": {"id", "motion", "start", "max_speed", "alert_radius", "max_accel", "planar"},
-}
-_OBSTACLE_KEYS = {
-    "cylinder": {"id", "kind", "centre", "radius", "height", "velocity"},
-    "sphere": {"id", "kind", "centre", "radius", "velocity"},
-    "box": {"id", "kind", "centre", "half_extents", "velocity"},
-}
-
-
-def _mapping(value: Any, name: str) -> Mapping[str, Any]:
-    if not isinstance(value, Mapping):
-        raise WorldError(f"{name}: expected a table/object, got {type(value).__name__}")
-    return value
-
-
-def _no_unknown(d: Mapping[str, Any], allowed: set[str], name: str) -> None:
-    unknown = sorted(set(d) - allowed)
-    if unknown:
-        raise WorldError(f"{name}: unknown key(s) {', '.join(unknown)}")
-
-
-def _require(d: Mapping[str, Any], key: str, name: str) -> Any:
-    if key not in d:
-        raise WorldError(f"{name}.{key}: missing")
-    return d[key]
-
-
-def target_from_dict(d: Mapping[str, Any], bounds: Bounds) -> tuple[str, TargetMotion]:
-    """(target id, motion) from a target table; raises WorldError."""
-    d = _mapping(d, "target")
-    motion = d.get("motion", "static")
-    if motion not in _TARGET_KEYS:
-        raise WorldError(
-            f"target.motion: expected one of {', '.join(_TARGET_KEYS)}, got {motion!r}"
-        )
-    _no_unknown(d, _TARGET_KEYS[motion], "target")
-    target_id = d.get("id", "0")
-    if isinstance(target_id, int) and not isinstance(target_id, bool):
-        target_id = str(target_id)
-    if not isinstance(target_id, str) or not target_id or any(c in target_id for c in "/*$#?"):
-        raise WorldError(f"target.id: not a valid name: {target_id!r}")
-    if motion == "static":
-        return target_id, StaticTarget(_require(d, "position", "target"))
-    if motion == "circle":
-        direction = d.get("direction", 1)
-        return target_id, CircleTarget(
-            centre=_require(d, "centre", "target"),
-            radius=_number(_require(d, "radius", "target"), "target.radius"),
-            speed=_number(_require(d, "speed", "target"), "target.speed"),
-            phase=_number(d.get("phase", 0.0), "target.phase"),
-            direction=direction,
-        )
-    if motion == "waypoints":
-        points = _require(d, "waypoints", "target")
-        if not isinstance(points, Sequence) or isinstance(points, str):
-            raise WorldError("target.waypoints: expected a list of points")
-        return target_id, WaypointLoopTarget(
-            tuple(points), _number(_require(d, "speed", "target"), "target.speed")
-        )
-    planar = d.get("planar", False)
-    if not isinstance(planar, bool):
-        raise WorldError(f"target.planar: expected true or false, got {planar!r}")
-    optional = {}
-    for key in ("alert_radius", "max_accel"):
-        if d.get(key) is not None:
-            optional[key] = _number(d[key], f"target.{key}", minimum=0.0, strict=True)
-    return target_id, EvasiveTarget(
-        start_position=_require(d, "start", "target"),
-        max_speed=_number(_require(d, "max_speed", "target"), "target.max_speed"),
-        bounds=bounds,
-        planar=planar,
-        **optional,
-    )
-
-
-def obstacle_from_dict(d: Mapping[str, Any], name: str, bounds: Bounds) -> Obstacle:
-    """An Obstacle (t = 0) from an obstacle table; raises WorldError."""
-    d = _mapping(d, name)
-    kind = d.get("kind")
-    if kind not in _OBSTACLE_KEYS:
-        raise WorldError(f"{name}.kind: expected one of {', '.join(_OBSTACLE_KEYS)}, got {kind!r}")
-    _no_unknown(d, _OBSTACLE_KEYS[kind], name)
-    obstacle_id = _require(d, "id", name)
-    if isinstance(obstacle_id, int) and not isinstance(obstacle_id, bool):
-        obstacle_id = str(obstacle_id)
-    velocity = _vec3(d.get("velocity", (0.0, 0.0, 0.0)), f"{name}.velocity")
-    try:
-        if kind == "cylinder":
-            centre = _require(d, "centre", name)
-            if isinstance(centre, Sequence) and not isinstance(centre, str) and len(centre) == 2:
-                centre = (*centre, 0.0)  # base on the ground
-            obstacle = Obstacle(
-                obstacle_id,
-                "cylinder",
-                _vec3(centre, f"{name}.centre"),
-                radius=_require(d, "radius", name),
-                height=_require(d, "height", name),
-                velocity=velocity,
-            )
-        elif kind == "sphere":
-            obstacle = Obstacle(
-                obstacle_id,
-                "sphere",
-                _vec3(_require(d, "centre", name), f"{name}.centre"),
-                radius=_require(d, "radius", name),
-                velocity=velocity,
-            )
-        else:
-            obstacle = Obstacle(
-                obstacle_id,
-                "box",
-                _vec3(_require(d, "centre", name), f"{name}.centre"),
-                half_extents=_vec3(_require(d, "half_extents", name), f"{name}.half_extents"),
-                velocity=velocity,
-            )
-    except PayloadError as exc:
-        raise WorldError(f"{name}.{exc}") from None
-    if obstacle.is_moving:
-        lo = np.asarray(obstacle.aabb_centre) - np.asarray(obstacle.aabb_half_size)
-        hi = np.asarray(obstacle.aabb_centre) + np.asarray(obstacle.aabb_half_size)
-        if np.any(lo < np.asarray(bounds.lower) - _EPS) or np.any(
-            hi > np.asarray(bounds.upper) + _EPS
-        ):
-            raise WorldError(f"{name}: a moving obstacle must start inside the bounds")
-    return obstacle
-
-
 @dataclass(frozen=True)
 class WorldDescription:
     """What a world process runs: the arena bounds, one target, the obstacles (at t = 0).
@@ -503,29 +372,15 @@ class WorldDescription:
         ids = [o.id for o in self.obstacles]
         duplicates = sorted({i for i in ids if ids.count(i) > 1})
         if duplicates:
-            raise WorldError(f"obstacles: duplicate id(s) {', '.join(duplicates)}")
+            raise WorldError("obstacles", f"duplicate id(s) {', '.join(duplicates)}")
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> WorldDescription:
-        d = _mapping(d, "world")
-        _no_unknown(d, {"bounds", "target", "obstacles"}, "world")
-        if "bounds" in d:
-            b = _mapping(d["bounds"], "bounds")
-            _no_unknown(b, {"lower", "upper"}, "bounds")
-            bounds = Bounds(
-                _vec3(_require(b, "lower", "bounds"), "bounds.lower"),
-                _vec3(_require(b, "upper", "bounds"), "bounds.upper"),
-            )
-        else:
-            bounds = Bounds()
-        target_id, motion = target_from_dict(_require(d, "target", "world"), bounds)
-        raw = d.get("obstacles", [])
-        if not isinstance(raw, Sequence) or isinstance(raw, str):
-            raise WorldError("obstacles: expected a list")
-        obstacles = tuple(
-            obstacle_from_dict(o, f"obstacles[{i}]", bounds) for i, o in enumerate(raw)
-        )
-        return cls(target=motion, bounds=bounds, target_id=target_id, obstacles=obstacles)
+    def from_dict(cls, d: Any) -> WorldDescription:
+        """The world a JSON-shaped table describes (:mod:`world_emulator.schema`); raises
+        WorldError naming the key."""
+        from world_emulator.schema import parse_world  # the schema builds on these models
+
+        return parse_world(d)
 
     def obstacles_at(self, t: float) -> tuple[Obstacle, ...]:
         return tuple(obstacle_at(o, t, self.bounds) for o in self.obstacles)

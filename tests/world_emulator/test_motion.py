@@ -215,7 +215,7 @@ def _with(path: str, value):
         ("target.motion", "teleport", "target.motion"),
         ("target.colour", "red", "unknown key"),
         ("target.direction", 2, "target.direction"),
-        ("target", KeyError, "world.target: missing"),
+        ("target", KeyError, "target: missing"),
         ("obstacles.0.radius", 0, "obstacles[0].radius"),
         ("obstacles.1.kind", "cone", "obstacles[1].kind"),
         ("obstacles.2.half_extents", [1, 1], "obstacles[2].half_extents"),
@@ -228,3 +228,45 @@ def _with(path: str, value):
 def test_world_description_errors_name_the_key(path, value, message):
     with pytest.raises(WorldError, match=message.replace("[", r"\[").replace("]", r"\]")):
         WorldDescription.from_dict(_with(path, value))
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "message"),
+    [
+        ("target.radius", True, "target.radius: expected a number, got true"),
+        ("target.centre", [0, 0, "8"], "target.centre[2]: expected a number, got '8'"),
+        ("target.motion", 3, "target.motion: expected one of static, circle, waypoints, "
+         "evasive, got 3"),
+        ("obstacles.1.kind", "cone", "obstacles[1].kind: expected one of cylinder, sphere, box, "
+         "got 'cone'"),
+        ("obstacles.1.kind", KeyError, "obstacles[1].kind: missing"),
+        ("obstacles.2.half_extents", [1, 0, 1], "obstacles[2].half_extents[1]: must be > 0, got 0"),
+        ("obstacles.0.velocity", [0, 0], "obstacles[0].velocity: expected 3 numbers, got 2"),
+        ("obstacles.0.height", math.inf, "obstacles[0].height: must be finite, got inf"),
+        ("obstacles.2.id", "pillar", "obstacles[2].id: duplicate id 'pillar' (also obstacles[0])"),
+        ("bounds.upper", KeyError, "bounds.upper: missing"),
+        ("obstacles", {"id": "x"}, "obstacles: expected a list, got a table"),
+    ],
+)
+def test_world_description_errors_are_exact(path, value, message):
+    with pytest.raises(WorldError) as info:
+        WorldDescription.from_dict(_with(path, value))
+    assert str(info.value) == message
+    assert f"{info.value.key}: {info.value.problem}" == message
+
+
+def test_world_schema_accepts_what_the_models_take():
+    w = WorldDescription.from_dict(
+        {"target": {"motion": "evasive", "start": [0, 0, 5], "max_speed": 3, "alert_radius": 4,
+                    "max_accel": 2, "id": 7},
+         "obstacles": [{"id": 1, "kind": "cylinder", "centre": [0, 0, 2], "radius": 1,
+                        "height": 1}]}
+    )
+    assert w.target_id == "7" and w.obstacles[0].id == "1"
+    assert w.obstacles[0].centre == (0.0, 0.0, 2.0)
+    assert isinstance(w.target, EvasiveTarget)
+    assert (w.target.alert_radius, w.target.max_accel, w.target.planar) == (4.0, 2.0, False)
+    with pytest.raises(WorldError, match=r"^target\.planar: expected true or false, got 1$"):
+        WorldDescription.from_dict(
+            {"target": {"motion": "evasive", "start": [0, 0, 5], "max_speed": 3, "planar": 1}}
+        )
