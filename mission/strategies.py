@@ -1,48 +1,98 @@
 """Builds a scenario's strategy by name: the paper's method and the two baselines.
 
-``scenario.strategy.params`` overrides the baselines' gains (fields of
-:class:`gcs.hunt.flocking.FlockingParams` / :class:`gcs.hunt.sliding_mode.SlidingModeParams`);
-an unknown key raises :class:`StrategyUnavailable` (a ValueError) naming it.
+``scenario.strategy.params`` sets the strategy's parameters, read by
+:func:`gcs.hunt.reference.params_from_mapping` (pydantic): for ``pso`` the fields of
+:class:`gcs.hunt.pso_strategy.PSOStrategyConfig` and, at the same level, of the planner's
+:class:`gcs.hunt.pso.PSOParams` (``n_particles = 60``), with ``avoidance`` and ``guard``
+as tables; ``formation``, ``limits`` and the arena come from the scenario's own tables and
+the planning step (``replan_interval``) from ``limits.dt``. For the baselines the fields of
+:class:`gcs.hunt.flocking.FlockingParams` / :class:`gcs.hunt.sliding_mode.SlidingModeParams`.
+The scenario loader calls :func:`strategy_params` so a bad table stops the run before any
+process starts; a problem is a :class:`StrategyParamsError` naming the key
+(``strategy.params.n_particles``).
 """
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+from pydantic import ValidationError
+
 from gcs.hunt.flocking import FlockingParams, FlockingStrategy
 from gcs.hunt.pso_strategy import PSOStrategy, PSOStrategyConfig
-from gcs.hunt.reference import params_from_mapping
+from gcs.hunt.reference import params_from_mapping, params_model
 from gcs.hunt.sliding_mode import SlidingModeParams, SlidingModeStrategy
 from gcs.hunt.strategy import Strategy
 from gcs.hunt.trajectory import TrajectoryLimits
-from mission.scenario import Scenario
+from mission.errors import UserError
+from world_emulator.schema import problem
+
+if TYPE_CHECKING:  # mission.scenario's loader imports this module
+    from mission.scenario import Scenario
 
 AVAILABLE = ("pso", "flocking", "sliding_mode")
 
+# what a table of each strategy's parameters is read as (see params_from_mapping)
+_PARAMS: dict[str, tuple[type, dict[str, tuple[str, ...]]]] = {
+    "pso": (
+        PSOStrategyConfig,
+        {"exclude": ("formation", "limits", "arena", "replan_interval"), "flatten": ("pso",)},
+    ),
+    "flocking": (FlockingParams, {}),
+    "sliding_mode": (SlidingModeParams, {}),
+}
 
-class StrategyUnavailable(ValueError):
-    pass
+
+class StrategyUnavailable(UserError):
+    """A strategy that cannot be built from the scenario (exit 2)."""
+
+
+class StrategyParamsError(StrategyUnavailable):
+    """A bad ``strategy.params`` table; ``str()`` is ``"<key>: <problem>"``."""
+
+    def __init__(self, key: str, problem: str) -> None:
+        self.key = key
+        self.problem = problem
+        super().__init__(f"{key}: {problem}")
+
+
+def strategy_params(name: str, params: Mapping[str, Any] | None) -> Any:
+    """The typed parameters of strategy ``name`` from a ``strategy.params`` table
+    (defaults for what it does not set); StrategyParamsError naming the key."""
+    if name not in _PARAMS:
+        raise StrategyUnavailable(
+            f"strategy.name: {name!r} is not implemented yet (available: {', '.join(AVAILABLE)})"
+        )
+    cls, how = _PARAMS[name]
+    data = dict(params or {})
+    try:
+        return params_from_mapping(cls, data, name, **how)
+    except ValidationError as exc:
+        key, what = problem(exc, data)
+        if what == "unknown key" and "." not in key and "[" not in key:
+            known = sorted(params_model(cls, how.get("exclude", ()), how.get("flatten", ()))
+                           .model_fields)
+            what = f"unknown {name} parameter (known: {', '.join(known)})"
+        raise StrategyParamsError(f"strategy.params.{key}" if key else "strategy.params",
+                                  what) from None
 
 
 def make_strategy(scenario: Scenario) -> Strategy:
     name = scenario.strategy.name
+    params = strategy_params(name, scenario.strategy.params)
+    b = scenario.arena.bounds
+    limits = TrajectoryLimits(v_max=scenario.limits.v_max, a_max=scenario.limits.a_max)
+    arena = (tuple(b.lower), tuple(b.upper))
     if name == "pso":
-        b = scenario.arena.bounds
-        config = PSOStrategyConfig(
+        config = dataclasses.replace(
+            params,
             formation=scenario.formation,
-            limits=TrajectoryLimits(v_max=scenario.limits.v_max, a_max=scenario.limits.a_max),
-            arena=(tuple(b.lower), tuple(b.upper)),
+            limits=limits,
+            arena=arena,
+            replan_interval=scenario.limits.dt,
         )
         return PSOStrategy(config, seed=scenario.seed)
-    if name in ("flocking", "sliding_mode"):
-        b = scenario.arena.bounds
-        limits = TrajectoryLimits(v_max=scenario.limits.v_max, a_max=scenario.limits.a_max)
-        arena = (tuple(b.lower), tuple(b.upper))
-        cls, params_cls = ((FlockingStrategy, FlockingParams) if name == "flocking"
-                           else (SlidingModeStrategy, SlidingModeParams))
-        try:
-            params = params_from_mapping(params_cls, scenario.strategy.params, name)
-        except ValueError as e:
-            raise StrategyUnavailable(str(e)) from e
-        return cls(params, formation=scenario.formation, limits=limits, arena=arena)
-    raise StrategyUnavailable(
-        f"strategy.name: {name!r} is not implemented yet (available: {', '.join(AVAILABLE)})"
-    )
+    cls = FlockingStrategy if name == "flocking" else SlidingModeStrategy
+    return cls(params, formation=scenario.formation, limits=limits, arena=arena)

@@ -34,7 +34,7 @@ hunter is not optimised at all (``skip_feasible_straight``).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
@@ -72,24 +72,36 @@ def spline_basis(n_waypoints: int, n_samples: int = 100) -> np.ndarray:
 
 @dataclass(frozen=True)
 class PSOParams:
-    """PSO settings. Defaults meet the accuracy tests and run in a few ms for 4 hunters."""
+    """PSO settings. Defaults meet the accuracy tests and run in a few ms for 4 hunters.
 
-    n_waypoints: int = 3
-    n_samples: int = 100
-    n_particles: int = 30
-    max_iter: int = 120
+    A field's ``metadata`` is its range for a scenario's ``strategy.params`` table
+    (:func:`gcs.hunt.reference.params_from_mapping`); ``__post_init__`` checks the same
+    ranges for a config built in code.
+    """
+
+    n_waypoints: int = field(default=3, metadata={"ge": 1})
+    n_samples: int = field(default=100, metadata={"ge": 2})
+    n_particles: int = field(default=30, metadata={"ge": 2})
+    max_iter: int = field(default=120, metadata={"ge": 0})
     w: float = 0.7298  # Clerc's constriction factor as inertia
-    c1: float = 1.49618
-    c2: float = 1.49618
-    beta: float = 100.0  # penalty weight in L * (1 + beta * violation)
-    vel_frac: float = 0.2  # velocity clamp, fraction of the search box per axis
-    bound_margin: float = 2.0  # m, search box = start/goal bounding box + this
-    init_spread: float = 0.2  # initial waypoint spread, fraction of |goal - start|
-    min_init_spread: float = 0.5  # m, floor of that spread
-    tol: float = 1e-3  # m, improvement below this counts as stalled
-    patience: int = 10  # stalled iterations (with a feasible best) before stopping
-    vehicle_radius: float = VEHICLE_RADIUS_M  # m, obstacle inflation
-    safety_margin: float = DEFAULT_MARGIN  # m, extra obstacle inflation
+    c1: float = field(default=1.49618, metadata={"ge": 0.0})
+    c2: float = field(default=1.49618, metadata={"ge": 0.0})
+    # penalty weight in L * (1 + beta * violation)
+    beta: float = field(default=100.0, metadata={"ge": 0.0})
+    # velocity clamp, fraction of the search box per axis
+    vel_frac: float = field(default=0.2, metadata={"gt": 0.0})
+    # m, search box = start/goal bounding box + this
+    bound_margin: float = field(default=2.0, metadata={"ge": 0.0})
+    # initial waypoint spread, fraction of |goal - start|
+    init_spread: float = field(default=0.2, metadata={"ge": 0.0})
+    min_init_spread: float = field(default=0.5, metadata={"ge": 0.0})  # m, floor of that spread
+    tol: float = field(default=1e-3, metadata={"ge": 0.0})  # m, improvement below this stalls
+    # stalled iterations (with a feasible best) before stopping
+    patience: int = field(default=10, metadata={"ge": 1})
+    # m, obstacle inflation
+    vehicle_radius: float = field(default=VEHICLE_RADIUS_M, metadata={"ge": 0.0})
+    # m, extra obstacle inflation
+    safety_margin: float = field(default=DEFAULT_MARGIN, metadata={"ge": 0.0})
     seed_straight: bool = True
     skip_feasible_straight: bool = True
 

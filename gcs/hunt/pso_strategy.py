@@ -53,16 +53,20 @@ class PSOStrategyConfig:
 
     formation: Formation = field(default_factory=Formation)
     assignment_cost: CostName = "cosine"
-    switch_margin_rel: float = 0.1
-    switch_margin_abs: float = 0.05
-    lock_radius: float = 0.3
-    replan_distance: float = 0.5
-    replan_period: float | None = 5.0
+    switch_margin_rel: float = field(default=0.1, metadata={"ge": 0.0})
+    switch_margin_abs: float = field(default=0.05, metadata={"ge": 0.0})
+    lock_radius: float = field(default=0.3, metadata={"ge": 0.0})
+    replan_distance: float = field(default=0.5, metadata={"ge": 0.0})
+    replan_period: float | None = field(default=5.0, metadata={"gt": 0.0})
+    # The planning step (the paper's dt): after a plan, a changed picture (target moved,
+    # obstacles moved) is looked at again only this much later; no plan yet or other
+    # hunters replan at once. A scenario sets it from limits.dt; 0 looks at every step.
+    replan_interval: float = field(default=0.0, metadata={"ge": 0.0})
     pso: PSOParams = field(default_factory=PSOParams)
     limits: TrajectoryLimits = field(default_factory=TrajectoryLimits)
     avoidance: AvoidanceParams | None = field(default_factory=AvoidanceParams)
-    nudge_gain: float = 0.05  # s^2
-    nudge_max: float = 0.3
+    nudge_gain: float = field(default=0.05, metadata={"ge": 0.0})  # s^2
+    nudge_max: float = field(default=0.3, metadata={"ge": 0.0})
     arena: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
     guard: GuardParams | None = field(default_factory=GuardParams)
 
@@ -127,7 +131,11 @@ class PSOStrategy:
         obstacles: tuple[Obstacle, ...],
     ) -> bool:
         plan = self._plan
-        if plan is None or plan.sysids != sysids or plan.obstacles != obstacles:
+        if plan is None or plan.sysids != sysids:
+            return True
+        if t - plan.time < self.config.replan_interval:
+            return False
+        if plan.obstacles != obstacles:
             return True
         period = self.config.replan_period
         if period is not None and t - plan.time >= period:

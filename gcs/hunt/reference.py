@@ -3,18 +3,32 @@
 Both baselines are acceleration laws for ideal double integrators. The
 ReferenceIntegrator turns such a law into smooth setpoints, and
 ReferenceStrategy holds the strategy frame around it: offline vertex
-assignment, vertex offsets, setpoints pointing yaw at the target, and strategy
-parameters read from a scenario's free-form table.
+assignment, vertex offsets, setpoints pointing yaw at the target; and
+params_from_mapping, which reads any strategy's parameters from a scenario's
+``strategy.params`` table.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
-from collections.abc import Callable, Mapping, Sequence
-from typing import Any, TypeVar
+import typing
+from collections.abc import Callable, Collection, Mapping, Sequence
+from typing import Annotated, Any, Literal, TypeVar
 
 import numpy as np
+from pydantic import (
+    AllowInfNan,
+    BaseModel,
+    ConfigDict,
+    Field,
+    PrivateAttr,
+    Strict,
+    TypeAdapter,
+    create_model,
+    model_validator,
+)
 
 from gcs.hunt.allocation import CostName, assign_vertices
 from gcs.hunt.formation import Formation
@@ -26,54 +40,103 @@ P = TypeVar("P")
 
 
 def params_from_mapping(
-    cls: type[P], overrides: Mapping[str, Any] | None, strategy: str = "strategy"
+    cls: type[P],
+    overrides: Mapping[str, Any] | None,
+    strategy: str = "strategy",
+    *,
+    exclude: Collection[str] = (),
+    flatten: Collection[str] = (),
 ) -> P:
     """``cls()`` with fields replaced from ``overrides`` (e.g. ``scenario.strategy.params``).
 
-    Numbers are accepted for float fields (not booleans), strings for string
-    fields, and a table for a nested dataclass field (applied recursively).
-    An unknown key, or a value of the wrong kind, raises ValueError naming the
-    key (``strategy.params.<key>``).
+    The table is read by a pydantic model made from the dataclass (:func:`params_model`):
+    unknown keys are errors, numbers are finite and never booleans (an int is a float),
+    an int field takes no float, a nested dataclass field takes a table, and a field's
+    ``metadata`` (pydantic ``Field`` arguments, e.g. ``{"ge": 2}``) constrains it. The
+    dataclass's own ``__post_init__`` checks run inside the validation, so every problem
+    is one :class:`pydantic.ValidationError` (a ValueError) whose location names the key.
+    ``exclude`` names fields a table may not set; the fields of each nested dataclass
+    named in ``flatten`` are read at the top level. ``strategy`` is kept for callers.
     """
-    return _replace_from(cls(), overrides or {}, "strategy.params", strategy)
+    model = params_model(cls, tuple(exclude), tuple(flatten))
+    return TypeAdapter(model).validate_python(dict(overrides or {}))._built  # type: ignore[attr-defined]
 
 
-def _replace_from(base: Any, overrides: Mapping[str, Any], prefix: str, strategy: str) -> Any:
-    fields = {f.name: f for f in dataclasses.fields(base)}
-    changes: dict[str, Any] = {}
-    for key, value in overrides.items():
-        name = f"{prefix}.{key}"
-        if key not in fields:
-            raise ValueError(
-                f"{name}: unknown {strategy} parameter (known: {', '.join(sorted(fields))})"
-            )
-        current = getattr(base, key)
-        if dataclasses.is_dataclass(current) and not isinstance(current, type):
-            if not isinstance(value, Mapping):
-                raise ValueError(f"{name}: expected a table, got {value!r}")
-            changes[key] = _replace_from(current, value, name, strategy)
-        elif isinstance(current, bool):
-            if not isinstance(value, bool):
-                raise ValueError(f"{name}: expected true or false, got {value!r}")
-            changes[key] = value
-        elif isinstance(current, (int, float)):
-            if (
-                isinstance(value, bool)
-                or not isinstance(value, (int, float))
-                or not (math.isfinite(value))
-            ):
-                raise ValueError(f"{name}: expected a finite number, got {value!r}")
-            changes[key] = float(value) if isinstance(current, float) else value
-        elif isinstance(current, str):
-            if not isinstance(value, str):
-                raise ValueError(f"{name}: expected a string, got {value!r}")
-            changes[key] = value
-        else:  # pragma: no cover - every params field is one of the above
-            changes[key] = value
-    try:
-        return dataclasses.replace(base, **changes)
-    except (TypeError, ValueError) as e:
-        raise ValueError(f"{prefix}: {e}") from e
+class _ParamsTable(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    _built: Any = PrivateAttr(default=None)
+
+
+_StrictFloat = Annotated[float, Strict(), AllowInfNan(False)]
+_SIMPLE: dict[Any, Any] = {
+    float: _StrictFloat,
+    int: Annotated[int, Strict()],
+    bool: Annotated[bool, Strict()],
+    str: Annotated[str, Strict()],
+}
+
+
+def _table_type(hint: Any) -> Any:
+    """The type a table value of a field with this hint is read as; None: not settable."""
+    if hint in _SIMPLE:
+        return _SIMPLE[hint]
+    if dataclasses.is_dataclass(hint) and isinstance(hint, type):
+        return params_model(hint)
+    if typing.get_origin(hint) is Literal:
+        return hint
+    args = typing.get_args(hint)
+    if type(None) in args and len(args) == 2:  # X | None: a table sets X
+        return _table_type(next(a for a in args if a is not type(None)))
+    return None
+
+
+@functools.cache
+def params_model(
+    cls: type, exclude: tuple[str, ...] = (), flatten: tuple[str, ...] = ()
+) -> type[BaseModel]:
+    """The pydantic model of a table of ``cls``'s fields (see :func:`params_from_mapping`);
+    a valid table's ``_built`` is the ``cls`` instance."""
+    hints = typing.get_type_hints(cls)
+    fields: dict[str, Any] = {}
+    owner: dict[str, str] = {}  # flattened field -> the nested field it belongs to
+    for f in dataclasses.fields(cls):
+        if not f.init or f.name in exclude:
+            continue
+        if f.name in flatten:
+            for g in dataclasses.fields(hints[f.name]):
+                kind = _table_type(typing.get_type_hints(hints[f.name])[g.name])
+                if g.init and kind is not None:
+                    if g.name in fields:
+                        raise TypeError(f"{cls.__name__}: {g.name} would be read twice")
+                    fields[g.name] = (kind, Field(default=None, **g.metadata))
+                    owner[g.name] = f.name
+            continue
+        kind = _table_type(hints[f.name])
+        if kind is not None:
+            fields[f.name] = (kind, Field(default=None, **f.metadata))
+
+    def build(self: _ParamsTable) -> _ParamsTable:
+        base = cls()
+        changes: dict[str, Any] = {}
+        nested: dict[str, dict[str, Any]] = {}
+        for name in self.model_fields_set:
+            value = getattr(self, name)
+            value = value._built if isinstance(value, _ParamsTable) else value
+            if name in owner:
+                nested.setdefault(owner[name], {})[name] = value
+            else:
+                changes[name] = value
+        for name, values in nested.items():
+            changes[name] = dataclasses.replace(getattr(base, name), **values)
+        self._built = dataclasses.replace(base, **changes)  # __post_init__ checks: ValueError
+        return self
+
+    return create_model(  # type: ignore[call-overload, no-any-return]
+        f"{cls.__name__}Table",
+        __base__=_ParamsTable,
+        __validators__={"_build": model_validator(mode="after")(build)},
+        **fields,
+    )
 
 
 def clip_norm(x: np.ndarray, limit: float) -> np.ndarray:

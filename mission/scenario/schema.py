@@ -69,50 +69,52 @@ the formation shape has as many vertices as there are vehicles.
 from __future__ import annotations
 
 import copy
-import math
 import re
 import tomllib
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
+from pydantic import BeforeValidator, Field, Strict, TypeAdapter, ValidationError
 
 from gcs.hunt.formation import PLATONIC_SIZES, SHAPES, Formation, resolve_shape
 from gcs.hunt.obstacles import from_payload, signed_distance
+from mission.errors import UserError
+from mission.strategies import StrategyParamsError, StrategyUnavailable, strategy_params
+from protocol.constants import VEHICLE_RADIUS_M
 from protocol.keys import InvalidName, validate_chunk
 from protocol.payloads import Vec3
+from world_emulator.schema import (
+    BoundsTable,
+    NonNegative,
+    Number,
+    ObstacleTable,
+    Points2,
+    Points3,
+    Positive,
+    Table,
+    TargetTable,
+    describe,
+    fail,
+    problem,
+    world_from_tables,
+)
 from world_emulator.world import Bounds, WorldDescription, WorldError
 
 STRATEGIES: tuple[str, ...] = ("pso", "flocking", "sliding_mode")
 CONTROL_MODES: tuple[str, ...] = ("position", "attitude")
-VEHICLE_RADIUS_M = 0.25
 MAX_VEHICLES = 255  # MAVLink system ids 1..255
 SCENARIO_DIR = Path(__file__).resolve().parent / "shipped"
 
-_TOP_KEYS = (
-    "name",
-    "description",
-    "seed",
-    "speed_factor",
-    "time_limit_s",
-    "arena",
-    "vehicles",
-    "target",
-    "obstacles",
-    "formation",
-    "strategy",
-    "control",
-    "limits",
-    "capture",
-)
 _PX4_PARAM = re.compile(r"^[A-Za-z0-9_]{1,16}$")
 _FORBIDDEN_IN_CHUNK = re.compile(r"[/*$#?\s]+")
 
 
-class ScenarioError(ValueError):
-    """A scenario that cannot be run. ``str()`` is one line: ``"<file>: <key>: <problem>"``."""
+class ScenarioError(UserError):
+    """A scenario that cannot be run (exit 2). ``str()`` is one line:
+    ``"<file>: <key>: <problem>"``."""
 
     def __init__(self, source: str, key: str, problem: str) -> None:
         self.source = str(source)
@@ -222,20 +224,17 @@ class Scenario:
         """A copy with the given settings replaced (validated like the file; ScenarioError's
         source is ``"override"``). A different strategy name starts with empty params (they
         belong to the strategy they were written for)."""
-        r = _Reader("override")
         changes: dict[str, Any] = {}
         if strategy is not None:
-            name = r.choice(strategy, "strategy.name", STRATEGIES, "strategy")
+            name = _override("strategy.name", strategy)
             params = self.strategy.params if name == self.strategy.name else {}
             changes["strategy"] = StrategySpec(name, params)
         if control is not None:
-            changes["control"] = ControlSpec(
-                r.choice(control, "control.mode", CONTROL_MODES, "mode")
-            )
+            changes["control"] = ControlSpec(_override("control.mode", control))
         if speed_factor is not None:
-            changes["speed_factor"] = r.number(speed_factor, "speed_factor", positive=True)
+            changes["speed_factor"] = float(_override("speed_factor", speed_factor))
         if seed is not None:
-            changes["seed"] = r.integer(seed, "seed", minimum=0)
+            changes["seed"] = _override("seed", seed)
         return replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
@@ -275,119 +274,113 @@ class Scenario:
 
 
 # ---------------------------------------------------------------------------------------------
-# value readers
+# the file's tables (pydantic; the world's tables are world_emulator.schema's)
 
 
-def _describe(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return repr(value)
-    if isinstance(value, Mapping):
-        return "a table"
-    if isinstance(value, list | tuple):
-        return "a list"
-    if isinstance(value, float):
-        return f"{value:g}"
-    return str(value)
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool)
-
-
-def _fmt_point(p: Sequence[float]) -> str:
+def _fmt_point(p: Any) -> str:
     return "[" + ", ".join(f"{v:g}" for v in p) + "]"
 
 
-class _Reader:
-    """Typed reads that raise ScenarioError naming ``source`` and the key."""
-
-    def __init__(self, source: str) -> None:
-        self.source = source
-
-    def fail(self, key: str, problem: str) -> ScenarioError:
-        return ScenarioError(self.source, key, problem)
-
-    def table(self, value: Any, key: str, allowed: Sequence[str]) -> Mapping[str, Any]:
-        if not isinstance(value, Mapping):
-            raise self.fail(key, f"expected a table, got {_describe(value)}")
-        for k in value:
-            if k not in allowed:
-                raise self.fail(f"{key}.{k}" if key else str(k), "unknown key")
-        return value
-
-    def number(
-        self,
-        value: Any,
-        key: str,
-        *,
-        positive: bool = False,
-        non_negative: bool = False,
-    ) -> float:
-        if not _is_number(value):
-            raise self.fail(key, f"expected a number, got {_describe(value)}")
-        out = float(value)
-        if not math.isfinite(out):
-            raise self.fail(key, f"must be finite, got {out:g}")
-        if positive and not out > 0.0:
-            raise self.fail(key, f"must be > 0, got {out:g}")
-        if non_negative and out < 0.0:
-            raise self.fail(key, f"must be >= 0, got {out:g}")
-        return out
-
-    def integer(
-        self, value: Any, key: str, *, minimum: int | None = None, maximum: int | None = None
-    ) -> int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(key, f"expected an integer, got {_describe(value)}")
-        if minimum is not None and value < minimum:
-            raise self.fail(key, f"must be >= {minimum}, got {value}")
-        if maximum is not None and value > maximum:
-            raise self.fail(key, f"must be <= {maximum}, got {value}")
-        return int(value)
-
-    def string(self, value: Any, key: str, *, non_empty: bool = True) -> str:
+def _choice(options: tuple[str, ...], what: str) -> Callable[[Any], str]:
+    def check(value: Any) -> str:
         if not isinstance(value, str):
-            raise self.fail(key, f"expected a string, got {_describe(value)}")
-        if non_empty and not value.strip():
-            raise self.fail(key, "must not be empty")
-        return value
-
-    def choice(self, value: Any, key: str, options: Sequence[str], what: str) -> str:
-        self.string(value, key)
+            raise fail(f"expected a string, got {describe(value)}")
         if value not in options:
-            raise self.fail(key, f"unknown {what} {value!r} (choose {', '.join(options)})")
+            raise fail(f"unknown {what} {value!r} (choose {', '.join(options)})")
         return value
 
-    def point(self, value: Any, key: str, n: int) -> tuple[float, ...]:
-        if not isinstance(value, list | tuple):
-            raise self.fail(key, f"expected {n} numbers, got {_describe(value)}")
-        if len(value) != n:
-            raise self.fail(key, f"expected {n} numbers, got {len(value)}")
-        return tuple(self.number(v, f"{key}[{j}]") for j, v in enumerate(value))
+    return check
 
-    def points(self, value: Any, key: str, n: int) -> tuple[tuple[float, ...], ...]:
-        if not isinstance(value, list | tuple):
-            what = "[x, y]" if n == 2 else "[x, y, z]"
-            raise self.fail(key, f"expected a list of {what} points, got {_describe(value)}")
-        return tuple(self.point(p, f"{key}[{i}]", n) for i, p in enumerate(value))
 
-    def numbers_in(self, value: Any, key: str) -> None:
-        """In a world table (target, obstacle): every list item (at any depth) must be a real
-        number or a list (world_emulator.world converts with float(), which would take true or
-        "1.5"), and no value but ``planar`` may be a boolean."""
-        if isinstance(value, Mapping):
-            for k, v in value.items():
-                if isinstance(v, bool) and k != "planar":
-                    raise self.fail(f"{key}.{k}", f"expected a number, got {_describe(v)}")
-                self.numbers_in(v, f"{key}.{k}" if key else str(k))
-        elif isinstance(value, list | tuple):
-            for j, v in enumerate(value):
-                if isinstance(v, list | tuple | Mapping):
-                    self.numbers_in(v, f"{key}[{j}]")
-                else:
-                    self.number(v, f"{key}[{j}]")
+def _px4_name(value: str) -> str:
+    if not _PX4_PARAM.match(value):
+        raise fail("not a PX4 parameter name (1 to 16 letters, digits or _)")
+    return value
+
+
+def _obstacle_list(value: Any) -> Any:
+    if not isinstance(value, list | tuple):
+        raise fail(f"expected a list of tables ([[obstacles]]), got {describe(value)}")
+    return value
+
+
+_Str = Annotated[str, Strict()]
+_Count = Annotated[int, Strict(), Field(ge=1, le=MAX_VEHICLES)]
+_Seed = Annotated[int, Strict(), Field(ge=0)]
+_Strategy = Annotated[str, BeforeValidator(_choice(STRATEGIES, "strategy"))]
+_Mode = Annotated[str, BeforeValidator(_choice(CONTROL_MODES, "mode"))]
+_Shape = Annotated[str, BeforeValidator(_choice(SHAPES, "shape"))]
+
+
+class _Arena(Table):
+    name: _Str | None = None
+    bounds: BoundsTable | None = None
+
+
+class _Vehicles(Table):
+    count: _Count
+    homes: Points2
+    starts: Points3
+    params: dict[Annotated[_Str, BeforeValidator(_px4_name)], Number] = {}
+
+
+class _Formation(Table):
+    shape: _Shape = "auto"
+    size: Positive = 1.0
+
+
+class _Strategy_(Table):
+    name: _Strategy = "pso"
+    params: dict[str, Any] = {}
+
+
+class _Control(Table):
+    mode: _Mode = "position"
+
+
+class _Limits(Table):
+    v_max: Positive = LimitsSpec.v_max
+    a_max: Positive = LimitsSpec.a_max
+    dt: Positive = LimitsSpec.dt
+
+
+class _Capture(Table):
+    radius: Positive = CaptureSpec.radius
+    hold_s: NonNegative = CaptureSpec.hold_s
+
+
+class ScenarioTable(Table):
+    """A scenario file, as read; :func:`scenario_from_dict` adds the checks across tables."""
+
+    name: _Str | None = None
+    description: _Str = ""
+    seed: _Seed = 0
+    speed_factor: Positive = 1.0
+    time_limit_s: Positive = 60.0
+    arena: _Arena = _Arena()
+    vehicles: _Vehicles
+    target: TargetTable
+    obstacles: Annotated[tuple[ObstacleTable, ...], BeforeValidator(_obstacle_list)] = ()
+    formation: _Formation = _Formation()
+    strategy: _Strategy_ = _Strategy_()
+    control: _Control = _Control()
+    limits: _Limits = _Limits()
+    capture: _Capture = _Capture()
+
+
+_OVERRIDES: dict[str, TypeAdapter[Any]] = {
+    "strategy.name": TypeAdapter(_Strategy),
+    "control.mode": TypeAdapter(_Mode),
+    "speed_factor": TypeAdapter(Positive),
+    "seed": TypeAdapter(_Seed),
+}
+
+
+def _override(key: str, value: Any) -> Any:
+    try:
+        return _OVERRIDES[key].validate_python(value)
+    except ValidationError as exc:
+        raise ScenarioError("override", key, problem(exc, value)[1]) from None
 
 
 # ---------------------------------------------------------------------------------------------
@@ -401,30 +394,7 @@ def sanitise_arena_name(name: str) -> str:
     return out or "arena"
 
 
-_UNKNOWN_KEYS = re.compile(r"^(?P<key>[^:]*): unknown key\(s\) (?P<names>.+)$")
-
-
-def _world_error(r: _Reader, exc: WorldError) -> ScenarioError:
-    text = str(exc)
-    m = _UNKNOWN_KEYS.match(text)
-    if m:
-        first = m.group("names").split(", ")[0]
-        key = m.group("key")
-        return r.fail(f"{key}.{first}" if key != "world" else first, "unknown key")
-    key, sep, problem = text.partition(": ")
-    if not sep:
-        # e.g. "obstacles[0].id 'a/b' must not contain /"
-        first, _, rest = text.partition(" ")
-        if first.startswith(("target", "obstacles", "bounds")) and rest:
-            key, problem = first, rest
-        else:
-            key, problem = "world", text
-    if key.startswith("bounds"):
-        key = "arena." + key
-    return r.fail(key, problem)
-
-
-def _check_separation(r: _Reader, points: np.ndarray, name: str, minimum: float) -> None:
+def _check_separation(source: str, points: np.ndarray, name: str, minimum: float) -> None:
     if len(points) < 2:
         return
     d = np.linalg.norm(points[:, None, :] - points[None, :, :], axis=-1)
@@ -433,210 +403,152 @@ def _check_separation(r: _Reader, points: np.ndarray, name: str, minimum: float)
     if np.any(close):
         k = int(np.argmax(close))
         i, j = int(i_upper[0][k]), int(i_upper[1][k])
-        raise r.fail(
+        raise ScenarioError(
+            source,
             f"vehicles.{name}[{j}]",
             f"{d[i, j]:.2f} m from vehicles.{name}[{i}], must be at least {minimum:g} m apart",
         )
 
 
-def _check_target_in_bounds(r: _Reader, target: Mapping[str, Any], bounds: Bounds) -> None:
-    motion = target.get("motion", "static")
+def _check_target_in_bounds(source: str, target: Any, bounds: Bounds) -> None:
+    motion = target.motion
     if motion == "static":
-        p = target["position"]
-        if not bounds.contains(p):
-            raise r.fail("target.position", f"{_fmt_point(p)} is outside the arena bounds")
+        if not bounds.contains(target.position):
+            where = _fmt_point(target.position)
+            raise ScenarioError(source, "target.position", f"{where} is outside the arena bounds")
     elif motion == "circle":
-        c = np.asarray(target["centre"], dtype=float)
-        radius = float(target["radius"])
-        lo = c - np.array([radius, radius, 0.0])
-        hi = c + np.array([radius, radius, 0.0])
-        if not (bounds.contains(lo) and bounds.contains(hi)):
-            raise r.fail(
+        c = np.asarray(target.centre, dtype=float)
+        r = float(target.radius)
+        if not (bounds.contains(c - [r, r, 0.0]) and bounds.contains(c + [r, r, 0.0])):
+            raise ScenarioError(
+                source,
                 "target.radius",
-                f"the circle (centre {_fmt_point(c)}, radius {radius:g}) leaves the arena bounds",
+                f"the circle (centre {_fmt_point(c)}, radius {r:g}) leaves the arena bounds",
             )
     elif motion == "waypoints":
-        for i, p in enumerate(target["waypoints"]):
+        for i, p in enumerate(target.waypoints):
             if not bounds.contains(p):
-                raise r.fail(
-                    f"target.waypoints[{i}]", f"{_fmt_point(p)} is outside the arena bounds"
+                raise ScenarioError(
+                    source, f"target.waypoints[{i}]", f"{_fmt_point(p)} is outside the arena bounds"
                 )
-    # evasive: world_emulator.world checks the start
+    # evasive: world_emulator.schema checks the start
+
+
+def _strategy_problem(source: str, name: str, params: Mapping[str, Any]) -> None:
+    try:
+        strategy_params(name, params)
+    except StrategyParamsError as exc:
+        raise ScenarioError(source, exc.key, exc.problem) from None
+    except StrategyUnavailable as exc:
+        raise ScenarioError(source, "strategy.name", str(exc)) from None
 
 
 def scenario_from_dict(d: Mapping[str, Any], source: str = "<scenario>") -> Scenario:
     """Validate a scenario table (as parsed from TOML); raise ScenarioError."""
-    r = _Reader(str(source))
-    d = r.table(d, "", _TOP_KEYS)
+    source = str(source)
+    try:
+        table = ScenarioTable.model_validate(d)
+    except ValidationError as exc:
+        raise ScenarioError(source, *problem(exc, d)) from None
 
-    stem = Path(str(source)).stem if str(source) not in ("", "<scenario>") else "scenario"
-    name = r.string(d.get("name", stem), "name")
-    description = r.string(d.get("description", ""), "description", non_empty=False)
-    seed = r.integer(d.get("seed", 0), "seed", minimum=0)
-    speed_factor = r.number(d.get("speed_factor", 1.0), "speed_factor", positive=True)
-    time_limit_s = r.number(d.get("time_limit_s", 60.0), "time_limit_s", positive=True)
-
-    # arena and world --------------------------------------------------------------------
-    arena_d = r.table(d.get("arena", {}), "arena", ("name", "bounds"))
-    arena_name = arena_d.get("name", sanitise_arena_name(name))
-    r.string(arena_name, "arena.name", non_empty=False)
+    stem = Path(source).stem if source not in ("", "<scenario>") else "scenario"
+    name = table.name if table.name is not None else stem
+    if not name.strip():
+        raise ScenarioError(source, "name", "must not be empty")
+    arena_name = table.arena.name if table.arena.name is not None else sanitise_arena_name(name)
     try:
         validate_chunk(arena_name, "arena")
     except InvalidName as exc:
-        raise r.fail("arena.name", f"not a valid key chunk: {exc}") from None
-    world_d: dict[str, Any] = {}
-    if "bounds" in arena_d:
-        bounds_d = r.table(arena_d["bounds"], "arena.bounds", ("lower", "upper"))
-        for k in ("lower", "upper"):
-            if k not in bounds_d:
-                raise r.fail(f"arena.bounds.{k}", "missing")
-            r.point(bounds_d[k], f"arena.bounds.{k}", 3)
-        world_d["bounds"] = bounds_d
-    if "target" not in d:
-        raise r.fail("target", "missing")
-    target_d = d["target"]
-    if not isinstance(target_d, Mapping):
-        raise r.fail("target", f"expected a table, got {_describe(target_d)}")
-    r.numbers_in(target_d, "target")
-    world_d["target"] = target_d
-    obstacles_raw = d.get("obstacles", [])
-    if not isinstance(obstacles_raw, list | tuple):
-        raise r.fail(
-            "obstacles",
-            f"expected a list of tables ([[obstacles]]), got {_describe(obstacles_raw)}",
-        )
-    seen: dict[str, int] = {}
-    for i, o in enumerate(obstacles_raw):
-        key = f"obstacles[{i}]"
-        if not isinstance(o, Mapping):
-            raise r.fail(key, f"expected a table, got {_describe(o)}")
-        r.numbers_in(o, key)
-        oid = o.get("id")
-        if isinstance(oid, str | int) and not isinstance(oid, bool):
-            if str(oid) in seen:
-                raise r.fail(
-                    f"{key}.id", f"duplicate id {str(oid)!r} (also obstacles[{seen[str(oid)]}])"
-                )
-            seen[str(oid)] = i
-    world_d["obstacles"] = list(obstacles_raw)
+        raise ScenarioError(source, "arena.name", f"not a valid key chunk: {exc}") from None
+
+    # the world: one parse (the tables above), then what needs more than one key
     try:
-        world = WorldDescription.from_dict(world_d)
+        world = world_from_tables(table.arena.bounds, table.target, table.obstacles)
     except WorldError as exc:
-        raise _world_error(r, exc) from None
+        key = f"arena.{exc.key}" if exc.key.startswith("bounds") else exc.key
+        raise ScenarioError(source, key, exc.problem) from None
     bounds = world.bounds
-    _check_target_in_bounds(r, target_d, bounds)
+    _check_target_in_bounds(source, table.target, bounds)
 
     # vehicles ---------------------------------------------------------------------------
-    if "vehicles" not in d:
-        raise r.fail("vehicles", "missing")
-    veh = r.table(d["vehicles"], "vehicles", ("count", "homes", "starts", "params"))
-    for k in ("count", "homes", "starts"):
-        if k not in veh:
-            raise r.fail(f"vehicles.{k}", "missing")
-    count = r.integer(veh["count"], "vehicles.count", minimum=1, maximum=MAX_VEHICLES)
-    homes = r.points(veh["homes"], "vehicles.homes", 2)
-    starts = r.points(veh["starts"], "vehicles.starts", 3)
-    params_d = veh.get("params", {})
-    if not isinstance(params_d, Mapping):
-        raise r.fail("vehicles.params", f"expected a table, got {_describe(params_d)}")
-    params: dict[str, float] = {}
-    for k, v in params_d.items():
-        key = f"vehicles.params.{k}"
-        if not _PX4_PARAM.match(k):
-            raise r.fail(key, "not a PX4 parameter name (1 to 16 letters, digits or _)")
-        if not _is_number(v):
-            raise r.fail(key, f"expected a number, got {_describe(v)}")
-        r.number(v, key)
-        params[k] = v
+    veh = table.vehicles
+    count, homes, starts = veh.count, veh.homes, veh.starts
     if len(homes) != count:
-        raise r.fail("vehicles.count", f"{len(homes)} homes given for {count} vehicles")
+        raise ScenarioError(
+            source, "vehicles.count", f"{len(homes)} homes given for {count} vehicles"
+        )
     if len(starts) != count:
-        raise r.fail("vehicles.count", f"{len(starts)} starts given for {count} vehicles")
+        raise ScenarioError(
+            source, "vehicles.count", f"{len(starts)} starts given for {count} vehicles"
+        )
     lo, hi = bounds.lower, bounds.upper
     for i, h in enumerate(homes):
         if not (lo[0] <= h[0] <= hi[0] and lo[1] <= h[1] <= hi[1]):
-            raise r.fail(f"vehicles.homes[{i}]", f"{_fmt_point(h)} is outside the arena bounds")
-    for i, s in enumerate(starts):
-        if not s[2] > 0.0:
-            raise r.fail(f"vehicles.starts[{i}]", f"z must be > 0 (above the ground), got {s[2]:g}")
-        if not bounds.contains(s):
-            raise r.fail(f"vehicles.starts[{i}]", f"{_fmt_point(s)} is outside the arena bounds")
+            raise ScenarioError(
+                source, f"vehicles.homes[{i}]", f"{_fmt_point(h)} is outside the arena bounds"
+            )
+    for i, st in enumerate(starts):
+        if not st[2] > 0.0:
+            raise ScenarioError(
+                source, f"vehicles.starts[{i}]", f"z must be > 0 (above the ground), got {st[2]:g}"
+            )
+        if not bounds.contains(st):
+            raise ScenarioError(
+                source, f"vehicles.starts[{i}]", f"{_fmt_point(st)} is outside the arena bounds"
+            )
     minimum = 2.0 * VEHICLE_RADIUS_M
-    _check_separation(r, np.asarray(homes, dtype=float).reshape(-1, 2), "homes", minimum)
-    _check_separation(r, np.asarray(starts, dtype=float).reshape(-1, 3), "starts", minimum)
+    _check_separation(source, np.asarray(homes, dtype=float).reshape(-1, 2), "homes", minimum)
+    _check_separation(source, np.asarray(starts, dtype=float).reshape(-1, 3), "starts", minimum)
     for obstacle in world.obstacles:
         shape = from_payload(obstacle)
-        for name_, pts in (("homes", [(*h, 0.0) for h in homes]), ("starts", starts)):
+        for what, pts in (("homes", [(*h, 0.0) for h in homes]), ("starts", starts)):
             sd = signed_distance(shape, np.asarray(pts, dtype=float))
             inside = np.flatnonzero(sd < VEHICLE_RADIUS_M)
             if inside.size:
-                raise r.fail(
-                    f"vehicles.{name_}[{int(inside[0])}]",
+                raise ScenarioError(
+                    source,
+                    f"vehicles.{what}[{int(inside[0])}]",
                     f"inside obstacle {obstacle.id!r} (closer than {VEHICLE_RADIUS_M:g} m "
                     f"to its surface)",
                 )
 
-    # formation, strategy, control, limits, capture ---------------------------------------
-    form_d = r.table(d.get("formation", {}), "formation", ("shape", "size"))
-    shape = r.choice(form_d.get("shape", "auto"), "formation.shape", SHAPES, "shape")
-    size = r.number(form_d.get("size", 1.0), "formation.size", positive=True)
+    # formation, strategy ----------------------------------------------------------------
+    shape = table.formation.shape
     try:
         resolve_shape(shape, count)
     except ValueError:
-        raise r.fail(
+        raise ScenarioError(
+            source,
             "formation.shape",
             f"{shape!r} has {PLATONIC_SIZES.get(shape, '?')} vertices but there are "
             f"{count} vehicles (use auto or spread)",
         ) from None
-    formation = Formation(shape, size)
+    _strategy_problem(source, table.strategy.name, table.strategy.params)
 
-    strat_d = r.table(d.get("strategy", {}), "strategy", ("name", "params"))
-    strategy_name = r.choice(strat_d.get("name", "pso"), "strategy.name", STRATEGIES, "strategy")
-    strategy_params = strat_d.get("params", {})
-    if not isinstance(strategy_params, Mapping):
-        raise r.fail("strategy.params", f"expected a table, got {_describe(strategy_params)}")
-
-    ctrl_d = r.table(d.get("control", {}), "control", ("mode",))
-    mode = r.choice(ctrl_d.get("mode", "position"), "control.mode", CONTROL_MODES, "mode")
-
-    lim_d = r.table(d.get("limits", {}), "limits", ("v_max", "a_max", "dt"))
-    defaults = LimitsSpec()
-    limits = LimitsSpec(
-        v_max=r.number(lim_d.get("v_max", defaults.v_max), "limits.v_max", positive=True),
-        a_max=r.number(lim_d.get("a_max", defaults.a_max), "limits.a_max", positive=True),
-        dt=r.number(lim_d.get("dt", defaults.dt), "limits.dt", positive=True),
-    )
-    cap_d = r.table(d.get("capture", {}), "capture", ("radius", "hold_s"))
-    cap_defaults = CaptureSpec()
-    capture = CaptureSpec(
-        radius=r.number(cap_d.get("radius", cap_defaults.radius), "capture.radius", positive=True),
-        hold_s=r.number(
-            cap_d.get("hold_s", cap_defaults.hold_s), "capture.hold_s", non_negative=True
-        ),
-    )
-
+    raw = dict(d)
     return Scenario(
         name=name,
-        description=description,
-        seed=seed,
-        speed_factor=speed_factor,
-        time_limit_s=time_limit_s,
+        description=table.description,
+        seed=table.seed,
+        speed_factor=float(table.speed_factor),
+        time_limit_s=float(table.time_limit_s),
         arena=ArenaSpec(arena_name, bounds),
         vehicles=VehiclesSpec(
             count,
             tuple((float(h[0]), float(h[1])) for h in homes),
-            tuple((float(s[0]), float(s[1]), float(s[2])) for s in starts),
-            params,
+            tuple((float(p[0]), float(p[1]), float(p[2])) for p in starts),
+            dict(veh.params),
         ),
-        target=copy.deepcopy(dict(target_d)),
-        obstacles=tuple(copy.deepcopy(dict(o)) for o in obstacles_raw),
-        formation=formation,
-        strategy=StrategySpec(strategy_name, copy.deepcopy(dict(strategy_params))),
-        control=ControlSpec(mode),
-        limits=limits,
-        capture=capture,
+        target=copy.deepcopy(dict(raw["target"])),
+        obstacles=tuple(copy.deepcopy(dict(o)) for o in raw.get("obstacles", ())),
+        formation=Formation(shape, float(table.formation.size)),
+        strategy=StrategySpec(table.strategy.name, copy.deepcopy(dict(table.strategy.params))),
+        control=ControlSpec(table.control.mode),
+        limits=LimitsSpec(*(float(v) for v in (table.limits.v_max, table.limits.a_max,
+                                                table.limits.dt))),
+        capture=CaptureSpec(float(table.capture.radius), float(table.capture.hold_s)),
         world=world,
-        source=str(source),
+        source=source,
     )
 
 

@@ -348,13 +348,13 @@ def test_sanitised_arena_names():
 def test_valid_scenario_values_and_world():
     d = base()
     d["vehicles"]["params"] = {"COM_OBL_RC_ACT": 4, "MPC_XY_VEL_MAX": 5.0}
-    d["strategy"]["params"] = {"particles": 60, "nested": {"a": [1, 2]}}
+    d["strategy"]["params"] = {"n_particles": 60, "avoidance": {"c1_xy": 1.0}}
     s = scenario_from_dict(d, "x.toml")
     assert isinstance(s, Scenario)
     assert s.vehicles.homes == FIG_HOMES
     assert s.vehicles.starts == FIG5_STARTS
     assert dict(s.vehicles.params) == {"COM_OBL_RC_ACT": 4, "MPC_XY_VEL_MAX": 5.0}
-    assert s.strategy.params["nested"] == {"a": [1, 2]}
+    assert s.strategy.params["avoidance"] == {"c1_xy": 1.0}
     world = s.world_description()
     assert isinstance(world, WorldDescription)
     assert world.bounds == Bounds((-10, -10, 0), (10, 10, 15))
@@ -367,8 +367,8 @@ def test_valid_scenario_values_and_world():
         10.0,
     )
     # the input is not aliased
-    d["strategy"]["params"]["particles"] = 1
-    assert s.strategy.params["particles"] == 60
+    d["strategy"]["params"]["n_particles"] = 1
+    assert s.strategy.params["n_particles"] == 60
 
 
 def test_round_trip_and_overrides():
@@ -503,3 +503,96 @@ def test_scenario_error_is_one_line_even_for_odd_input():
         scenario_from_dict(d, "x.toml")
     assert "\n" not in str(info.value)
     assert str(info.value).startswith("x.toml: arena.name: ")
+
+
+# ---------------------------------------------------------------------------------------------
+# strategy params, limits.dt, unions, booleans
+
+
+def test_pso_params_are_applied():
+    from mission.strategies import make_strategy
+
+    d = base()
+    d["strategy"]["params"] = {"n_particles": 12, "max_iter": 40, "lock_radius": 0.2,
+                               "avoidance": {"c1_xy": 1.0}, "guard": {"gain": 1}}
+    d["limits"]["dt"] = 0.1
+    strategy = make_strategy(scenario_from_dict(d, "x.toml"))
+    cfg = strategy.config
+    assert (cfg.pso.n_particles, cfg.pso.max_iter, cfg.lock_radius) == (12, 40, 0.2)
+    assert cfg.avoidance.c1_xy == 1.0 and cfg.guard.gain == 1.0
+    assert cfg.pso.n_waypoints == 3  # the rest keeps its default
+    assert cfg.replan_interval == 0.1  # limits.dt is the planning step
+    assert cfg.limits.v_max == 5.0 and cfg.arena == ((-10, -10, 0), (10, 10, 15))
+
+
+PARAM_ERRORS = [
+    ("pso", {"n_particles": -5, "bogus_key": 1},
+     "strategy.params.n_particles: must be >= 2, got -5"),
+    ("pso", {"bogus_key": 1}, "strategy.params.bogus_key: unknown pso parameter (known: "),
+    ("pso", {"n_particles": 10.5}, "strategy.params.n_particles: expected an integer, got 10.5"),
+    ("pso", {"beta": True}, "strategy.params.beta: expected a number, got true"),
+    ("pso", {"avoidance": {"nope": 1}}, "strategy.params.avoidance.nope: unknown key"),
+    ("pso", {"avoidance": {"r_bet": 2}}, "strategy.params.avoidance: r_bet and h_bet must lie in"),
+    ("pso", {"formation": {"size": 2}}, "strategy.params.formation: unknown pso parameter"),
+    ("pso", {"assignment_cost": "far"}, "strategy.params.assignment_cost: expected one of"),
+    ("flocking", {"c1": 1.0, "bogus": 1}, "strategy.params.bogus: unknown flocking parameter"),
+    ("sliding_mode", {"phi": -1}, "strategy.params: lam, phi, d0, accel_tau, leash and "),
+]
+
+
+@pytest.mark.parametrize(("name", "params", "message"), PARAM_ERRORS)
+def test_strategy_params_are_checked_when_the_scenario_loads(name, params, message):
+    d = base()
+    d["strategy"] = {"name": name, "params": params}
+    with pytest.raises(ScenarioError) as info:
+        scenario_from_dict(d, "x.toml")
+    assert str(info.value).startswith(f"x.toml: {message}")
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "message"),
+    [
+        ("limits.dt", True, "limits.dt: expected a number, got true"),
+        ("limits.dt", -0.2, "limits.dt: must be > 0, got -0.2"),
+        ("capture.hold_s", False, "capture.hold_s: expected a number, got false"),
+        ("vehicles.count", True, "vehicles.count: expected an integer, got true"),
+        ("target.motion", 7, "target.motion: expected one of static, circle, waypoints, "
+         "evasive, got 7"),
+        ("target", {"motion": "circle", "centre": [0, 0, 8], "radius": 2, "speed": True},
+         "target.speed: expected a number, got true"),
+        ("obstacles[1]", {"id": "b", "kind": "cone", "centre": [0, 5, 4]},
+         "obstacles[1].kind: expected one of cylinder, sphere, box, got 'cone'"),
+        ("obstacles[1]", {"id": "b", "centre": [0, 5, 4]}, "obstacles[1].kind: missing"),
+        ("obstacles[1]", {"id": "b", "kind": "sphere", "centre": [0, 5, 4], "radius": 1,
+                          "height": 2}, "obstacles[1].height: unknown key"),
+    ],
+)
+def test_unions_and_booleans_name_the_key(path, value, message):
+    d = base()
+    d["obstacles"].append({"id": "ball", "kind": "sphere", "centre": [-5, 0, 4], "radius": 0.5})
+    _set(path, value)(d)
+    with pytest.raises(ScenarioError) as info:
+        scenario_from_dict(d, "x.toml")
+    assert str(info.value) == f"x.toml: {message}"
+
+
+def test_with_overrides_keeps_params_only_for_their_strategy():
+    d = base()
+    d["strategy"]["params"] = {"n_particles": 12}
+    s = scenario_from_dict(d, "x.toml")
+    assert dict(s.with_overrides(strategy="pso").strategy.params) == {"n_particles": 12}
+    assert dict(s.with_overrides(strategy="flocking").strategy.params) == {}
+
+
+def test_cli_exits_2_with_one_line_naming_the_key(tmp_path, capsys):
+    from mission import cli
+
+    text = (ROOT / "mission/scenario/shipped/fig4.toml").read_text()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace('[strategy]\n', '[strategy]\nparams = { n_particles = -5, '
+                                'bogus_key = 1 }\n', 1) if "[strategy]\n" in text
+                   else text + '\n[strategy]\nparams = { n_particles = -5, bogus_key = 1 }\n')
+    assert cli.main(["run", str(bad), "--inprocess"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"uav-hunt: error: {bad}: strategy.params.n_particles: must be >= 2, got -5"]
