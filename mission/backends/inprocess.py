@@ -163,7 +163,8 @@ class InProcessBackend:
 
     # ---- what the GCS sees ------------------------------------------------------------
     def _enu(self, sysid: int, v: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
-        home = (*self.homes[sysid - 1], 0.0)  # local NED origin: home, on the ground
+        east, north = self.homes[sysid - 1]
+        home = (east, north, 0.0)  # the local NED origin: home, on the ground
         return (
             np.array(point_ned_to_enu(v.state.position, home)),
             np.array(ned_to_enu(v.state.velocity)),
@@ -217,7 +218,8 @@ class InProcessBackend:
     def command(self, commands: Mapping[int, Command]) -> None:
         for sysid, cmd in commands.items():
             v = self.vehicles[sysid]
-            home = (*self.homes[sysid - 1], 0.0)
+            east, north = self.homes[sysid - 1]
+            home = (east, north, 0.0)
             if isinstance(cmd, PositionCommand):
                 sp = TrajectorySetpoint(
                     point_enu_to_ned(_vec3(cmd.position), home),
