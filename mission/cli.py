@@ -5,10 +5,13 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import math
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from mission.scenario import Scenario
 
 PROG = "uav-hunt"
 DEMO_FIGURES = ("fig4", "fig5", "fig6", "fig7")
@@ -22,13 +25,12 @@ def _fail(message: str) -> int:
 
 
 def _speed(text: str) -> float:
+    from protocol.constants import check_speed_factor
+
     try:
-        k = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(k) and 0.05 <= k <= 100):
-        raise argparse.ArgumentTypeError(f"must be in 0.05..100, got {text}")
-    return k
+        return check_speed_factor(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
 
 
 def _seed(text: str) -> int:
@@ -88,6 +90,22 @@ def build_parser() -> argparse.ArgumentParser:
     )
     demo.add_argument("--speed", type=_speed, help="simulation speed factor K")
 
+    cmp = sub.add_parser(
+        "compare", help="every scenario x strategy x seed: one table, compare.{json,md,png}"
+    )
+    cmp.add_argument("scenarios", nargs="+", metavar="SCENARIO",
+                     help="scenario files or shipped names")
+    cmp.add_argument("--strategies", default="pso,flocking,sliding_mode",
+                     help="comma-separated (default pso,flocking,sliding_mode)")
+    cmp.add_argument("--seeds", type=int, default=1, help="seeds 1..N per pair (default 1)")
+    cmp.add_argument("--inprocess", action="store_true",
+                     help="in-process models, in parallel processes (default: SITL, in turn)")
+    cmp.add_argument("--control", choices=["position", "attitude"])
+    cmp.add_argument("--jobs", type=int, help="worker processes for in-process runs "
+                     "(default: the number of cores)")
+    cmp.add_argument("--out", type=Path, default=Path("runs/compare"))
+    cmp.add_argument("--no-plots", action="store_true", help="no per-run plots")
+
     sub.add_parser("scenarios", help="list the shipped scenarios")
     sub.add_parser("world", help="the world process (started by `run`)", add_help=False)
     return p
@@ -110,6 +128,8 @@ def main(argv: list[str] | None = None) -> int:
             return _run(args)
         if args.command == "demo":
             return _demo(args)
+        if args.command == "compare":
+            return _compare(args)
     except KeyboardInterrupt:
         print(f"\n{PROG}: interrupted; all processes stopped", file=sys.stderr)
         return 130
@@ -119,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
     return 2
 
 
-def _load(name: str, args) -> object:
+def _load(name: str, args: argparse.Namespace) -> Scenario:
     from mission.scenario import find_scenario, load_scenario
 
     scenario = load_scenario(find_scenario(name))
@@ -184,8 +204,50 @@ def _summary(report: dict, out: Path) -> None:
     print(f"report, trajectories and plots in {out}/")
 
 
+def _compare(args) -> int:
+    from mission.analysis.compare import run_compare
+    from mission.analysis.report import format_table
+    from mission.errors import UserError
+    from mission.scenario import find_scenario, load_scenario
+    from mission.strategies import AVAILABLE
+
+    strategies = [s.strip() for s in args.strategies.split(",") if s.strip()]
+    if not strategies:
+        raise UserError("--strategies: give at least one strategy")
+    unknown = [s for s in strategies if s not in AVAILABLE]
+    if unknown:
+        raise UserError(f"--strategies: unknown {', '.join(unknown)} "
+                        f"(known: {', '.join(AVAILABLE)})")
+    if args.seeds < 1:
+        raise UserError(f"--seeds must be >= 1, got {args.seeds}")
+    if args.jobs is not None and args.jobs < 1:
+        raise UserError(f"--jobs must be >= 1, got {args.jobs}")
+    for name in args.scenarios:
+        load_scenario(find_scenario(name))  # a bad scenario fails before any run
+    mode = "inprocess" if args.inprocess else "sitl"
+    t0 = time.monotonic()
+    rows = run_compare(
+        args.scenarios,
+        strategies,
+        args.seeds,
+        args.out,
+        mode=mode,
+        control=args.control,
+        jobs=args.jobs,
+        plots=not args.no_plots,
+    )
+    print(format_table(rows))
+    print(
+        f"{len(rows)} rows, {sum(r['runs'] for r in rows)} runs in "
+        f"{time.monotonic() - t0:.0f} s; compare.json, compare.md, compare.png and one "
+        f"folder per run in {args.out}/"
+    )
+    return 0 if all(r["captured"] == r["runs"] for r in rows) else 1
+
+
 def _demo(args) -> int:
-    from mission.analysis.report import PAPER_TOTAL_LENGTH_M, format_table
+    from mission.analysis.compare import aggregate
+    from mission.analysis.report import format_table
     from mission.backends.contract import RunMode
     from mission.run import RunOptions, execute_run
 
@@ -206,10 +268,8 @@ def _demo(args) -> int:
         print(f"-- {label}: {scenario.description}", file=sys.stderr)
         out = args.out / (fig if strategy is None else f"{fig}-{strategy}")
         report = execute_run(scenario, RunOptions(out_dir=out, mode=mode))
-        report["figure"] = label
-        report["paper_m"] = PAPER_TOTAL_LENGTH_M.get((fig, scenario.strategy.name))
         rows.append(report)
-    print(format_table(rows))
+    print(format_table(aggregate(rows)))
     (args.out / "summary.json").write_text(json.dumps(rows, indent=1, default=str))
     print(
         "\nflocking and sliding_mode are this project's reconstructions of the paper's baselines"

@@ -8,8 +8,8 @@ one-line message for people:
 - :class:`VehicleFault` (exit 1): a vehicle refused or did not do what the
   mission needed (arming refused, start point not reached, landing not done);
   the message names the vehicle and why.
-- :class:`RunFault` (exit 1): a part of the run died while flying (a vehicle or
-  world process exited).
+- :class:`RunFault` (exit 3): the run was ended by a fault: a part of it died
+  while flying (a vehicle or world process exited).
 """
 
 from __future__ import annotations
@@ -37,7 +37,9 @@ class VehicleFault(MissionError):
 
 
 class RunFault(MissionError):
-    """A process of the run died while flying."""
+    """A process of the run died while flying; exit code 3."""
+
+    exit_code = 3
 
 
 __all__ = ["MissionError", "RunFault", "UserError", "VehicleFault"]

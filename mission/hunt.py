@@ -29,13 +29,14 @@ from mission.backends.contract import Backend
 from mission.errors import VehicleFault
 from mission.scenario import Scenario
 from mission.strategies import make_strategy
+from protocol.constants import ATTITUDE_SETPOINT_RATE_HZ, POSITION_SETPOINT_RATE_HZ
 
 log = logging.getLogger(__name__)
 
 Phase = Literal["idle", "takeoff", "approach", "hunt", "captured", "landing", "landed"]
 
-POSITION_RATE_HZ = 20.0
-ATTITUDE_RATE_HZ = 50.0
+POSITION_RATE_HZ = POSITION_SETPOINT_RATE_HZ  # the GCS's control tick, simulation Hz
+ATTITUDE_RATE_HZ = ATTITUDE_SETPOINT_RATE_HZ
 TAKEOFF_ALTITUDE_M = 2.0
 START_TOLERANCE_M = 0.15
 START_SPEED_MPS = 0.2
@@ -235,11 +236,12 @@ class HuntMission:
         self.phase = "landed"
 
     def result(self) -> FlightResult:
-        captured = self.monitor.captured_at is not None
+        at, start = self.monitor.captured_at, self.hunt_start
+        captured = at is not None and start is not None
         return FlightResult(
             recording=self.recording,
             captured=captured,
-            capture_time_s=(self.monitor.captured_at - self.hunt_start) if captured else None,
+            capture_time_s=at - start if at is not None and start is not None else None,
             wall_time_s=time.monotonic() - self._wall0,
         )
 

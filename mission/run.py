@@ -24,6 +24,7 @@ from mission.analysis.plots import plot_all
 from mission.analysis.recording import write_trajectories_csv
 from mission.analysis.report import build_report, write_report_json
 from mission.backends.contract import Backend, RunMode
+from mission.errors import UserError
 from mission.hunt import FlightResult, Progress, fly_hunt
 from mission.scenario import Scenario
 
@@ -55,8 +56,8 @@ def speed_policy(
     collide. The speed is capped unless ``insist`` (the user gave a speed), which
     only warns. In-process runs are lockstep and hold any speed.
     """
-    control = control or scenario.control.mode
-    if control != "attitude" or mode == "inprocess" or scenario.speed_factor <= ATTITUDE_MAX_SPEED:
+    attitude = (control or scenario.control.mode) == "attitude"
+    if not attitude or mode == "inprocess" or scenario.speed_factor <= ATTITUDE_MAX_SPEED:
         return scenario, None
     if insist:
         return scenario, (
@@ -130,6 +131,8 @@ async def open_backend(scenario: Scenario, options: RunOptions) -> Backend:
         else:
             fleet = Fleet(count=scenario.vehicles.count, speed_factor=k, tlog_dir=out / "tlogs",
                           message_rates=GCS_MESSAGE_RATES)
+        if launcher.router is None:
+            raise UserError("the zenoh router did not start")
         try:
             return await MavlinkBackend.connect(
                 fleet, launcher.router, scenario.arena.name, speed_factor=k, launcher=launcher

@@ -24,6 +24,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from types import MappingProxyType
 
+from protocol.constants import ATTITUDE_SETPOINT_RATE_HZ, POSITION_SETPOINT_RATE_HZ
 from protocol.geodesy import GeoOrigin
 from protocol.mavlink import mavlink
 from protocol.px4 import DEFAULT_ORIGIN
@@ -89,8 +90,8 @@ class Fleet:
         gcs_sysid: int = 255,
         gcs_compid: int = M.MAV_COMP_ID_MISSIONPLANNER,
         tlog_dir: str | Path | None = None,
-        position_rate_hz: float = 20.0,
-        attitude_rate_hz: float = 50.0,
+        position_rate_hz: float = POSITION_SETPOINT_RATE_HZ,
+        attitude_rate_hz: float = ATTITUDE_SETPOINT_RATE_HZ,
         heartbeat_rate_hz: float = 1.0,
         link_timeout_s: float = 3.0,
         command_timeout_s: float = 0.5,

@@ -23,11 +23,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from gcs.hunt.obstacles import Obstacle, signed_distance, surface_normals
+from protocol.constants import VEHICLE_RADIUS_M
 
 
 @dataclass(frozen=True)
 class GuardParams:
-    vehicle_radius_m: float = 0.25
+    vehicle_radius_m: float = VEHICLE_RADIUS_M
     influence_m: float = 0.3  # edge clearance where repulsion starts (plans keep 0.4)
     keep_out_m: float = 0.15  # minimum edge clearance of a position setpoint
     gain: float = 1.5  # m^2/s^2

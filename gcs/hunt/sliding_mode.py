@@ -59,6 +59,7 @@ from gcs.hunt.avoidance import AvoidanceParams, avoidance_accel
 from gcs.hunt.obstacles import Obstacle, inflate_all, signed_distance, surface_normals
 from gcs.hunt.reference import ReferenceStrategy, clip_norm
 from gcs.hunt.strategy import HunterState, Setpoint, TargetState
+from protocol.constants import VEHICLE_RADIUS_M
 
 
 @dataclass(frozen=True)
@@ -74,7 +75,7 @@ class SlidingModeParams:
     k2: float = 1.0  # m/s^2: switching (saturated) reaching gain
     phi: float = 0.5  # m/s: boundary-layer width
     gamma: float = 0.2  # consensus coupling weight
-    vehicle_radius: float = 0.25
+    vehicle_radius: float = VEHICLE_RADIUS_M
     margin: float = 0.25  # obstacle inflation beyond the vehicle radius
     d0: float = 1.0  # influence distance beyond the inflated surface
     k_obs: float = 1.0  # m^2/s^2 ... Khatib repulsion gain

@@ -21,6 +21,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import zenoh
+
 from mission.errors import UserError
 from mission.scenario import Scenario
 from protocol.zenoh_session import ZenohOptions, close_quietly, host_router
@@ -77,7 +79,7 @@ class Launcher:
 
     def __post_init__(self) -> None:
         self.log_dir.mkdir(parents=True, exist_ok=True)
-        self.router = None
+        self.router: zenoh.Session | None = None
         self.endpoint: str | None = None
 
     def __enter__(self) -> Launcher:

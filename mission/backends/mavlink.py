@@ -127,7 +127,7 @@ class MavlinkBackend:
         launcher: Launcher | None = None,
     ) -> None:
         self.fleet = fleet
-        self.picture = picture
+        self.picture_feed = picture
         self.truth_feed = truth
         self.launcher = launcher
         self.k = speed_factor
@@ -164,7 +164,7 @@ class MavlinkBackend:
     async def _wait_picture(self) -> None:
         loop = asyncio.get_running_loop()
         end = loop.time() + PICTURE_TIMEOUT_S
-        while self.picture.snapshot().target() is None:
+        while self.picture_feed.snapshot().target() is None:
             self.check()
             if loop.time() > end:
                 raise UserError(
@@ -241,7 +241,9 @@ class MavlinkBackend:
         for sysid in self.sysids:
             s = states[sysid]
             if s.position is not None and s.velocity is not None and s.connected:
-                self._last[sysid] = HunterState(sysid, s.position, s.velocity, in_air=s.in_air)
+                self._last[sysid] = HunterState(
+                    sysid, np.array(s.position), np.array(s.velocity), in_air=s.in_air
+                )
             if sysid not in self._last:
                 raise VehicleFault(sysid, "no position yet")
             out.append(self._last[sysid])
@@ -267,16 +269,16 @@ class MavlinkBackend:
         return out
 
     def target(self) -> TargetState | None:
-        view = self.picture.snapshot().target()
+        view = self.picture_feed.snapshot().target()
         if view is None or view.stale:
             return None
         return TargetState(np.array(view.estimate()), np.array(view.velocity))
 
     def obstacles(self) -> tuple[Obstacle, ...]:
-        return tuple(o.estimate() for o in self.picture.snapshot().obstacles)
+        return tuple(o.estimate() for o in self.picture_feed.snapshot().obstacles)
 
     def picture(self) -> PictureStatus:
-        snap = self.picture.snapshot()
+        snap = self.picture_feed.snapshot()
         view = snap.target()
         reason = snap.stale_reason
         age = None if view is None else view.age_s
@@ -386,7 +388,7 @@ class MavlinkBackend:
     async def close(self) -> None:
         try:
             self._events.close()
-            self.picture.close()
+            self.picture_feed.close()
             if self.truth_feed is not None:
                 self.truth_feed.close()
             await self.fleet.close()

@@ -117,7 +117,7 @@ def test_child_crash_ends_the_run_cleanly(tmp_path):
         _, err = proc.communicate(timeout=30)
     finally:
         proc.kill()
-    assert proc.returncode == 2, err
+    assert proc.returncode == 3, err  # ended by a fault, not a user error
     assert "vehicle1 exited" in err and "Traceback" not in err
     assert ours(arena) == []
     assert ports_free()
