@@ -6,6 +6,7 @@ from here, never from pymavlink directly.
 """
 
 import os
+from typing import Any
 
 os.environ.setdefault("MAVLINK20", "1")
 
@@ -14,4 +15,7 @@ from pymavlink import mavutil  # noqa: E402
 mavutil.set_dialect("common")
 mavlink = mavutil.mavlink
 
-__all__ = ["mavlink", "mavutil"]
+# pymavlink ships no type information: its message class is Any to a type checker.
+MAVLinkMessage = Any
+
+__all__ = ["MAVLinkMessage", "mavlink", "mavutil"]

@@ -12,7 +12,7 @@ import logging
 import math
 from collections.abc import Callable, Sequence
 
-from protocol.mavlink import mavlink
+from protocol.mavlink import MAVLinkMessage, mavlink
 
 from .enums import MavResult, command_name
 from .errors import CommandError, CommandTimeout
@@ -27,7 +27,7 @@ class CommandClient:
     def __init__(
         self,
         sysid: int,
-        send: Callable[[M.MAVLink_message], bool],
+        send: Callable[[MAVLinkMessage], bool],
         *,
         gcs_sysid: int,
         gcs_compid: int,
@@ -44,7 +44,7 @@ class CommandClient:
         self._pending: dict[int, asyncio.Queue[int]] = {}
         self._locks: dict[int, asyncio.Lock] = {}
 
-    def handle_ack(self, ack: M.MAVLink_message) -> None:
+    def handle_ack(self, ack: MAVLinkMessage) -> None:
         if ack.target_system not in (0, self._gcs[0]):
             return
         if ack.target_component not in (0, self._gcs[1]):

@@ -109,7 +109,7 @@ class EventSubscription:
         if item is _CLOSED:
             self._closed = True
             raise StopAsyncIteration
-        return item  # type: ignore[return-value]
+        return item
 
     def get_nowait(self) -> FleetEvent | None:
         """The next queued event, or None."""
@@ -118,7 +118,7 @@ class EventSubscription:
             if item is _CLOSED:
                 self._closed = True
                 return None
-            return item  # type: ignore[return-value]
+            return item
         return None
 
     def close(self) -> None:

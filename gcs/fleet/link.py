@@ -14,7 +14,7 @@ import logging
 from collections import Counter
 from collections.abc import Callable
 
-from protocol.mavlink import mavlink
+from protocol.mavlink import MAVLinkMessage, mavlink
 
 from .connection import ConnectionSpec
 from .errors import EndpointError
@@ -30,7 +30,7 @@ class MavlinkLink(asyncio.DatagramProtocol):
         self,
         spec: ConnectionSpec,
         sysid: int,
-        on_message: Callable[[M.MAVLink_message], None],
+        on_message: Callable[[MAVLinkMessage], None],
         *,
         gcs_sysid: int,
         gcs_compid: int,
@@ -110,7 +110,7 @@ class MavlinkLink(asyncio.DatagramProtocol):
                 self.stats["handler_error"] += 1
                 log.exception("vehicle %d: error handling %s", self.sysid, msg.get_type())
 
-    def _parse(self, data: bytes) -> list[M.MAVLink_message]:
+    def _parse(self, data: bytes) -> list[MAVLinkMessage]:
         p = self._mav
         try:
             msgs = p.parse_buffer(data) or []
@@ -134,7 +134,7 @@ class MavlinkLink(asyncio.DatagramProtocol):
         return good
 
     # -- sending --
-    def send(self, msg: M.MAVLink_message) -> bool:
+    def send(self, msg: MAVLinkMessage) -> bool:
         """Encode and send one message; False if there is nowhere (yet) to send it."""
         if self._transport is None or self.remote is None:
             self.stats["tx_dropped"] += 1

@@ -15,7 +15,7 @@ import struct
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from protocol.mavlink import mavlink
+from protocol.mavlink import MAVLinkMessage, mavlink
 
 from .enums import ParamType
 from .errors import ParamError
@@ -78,7 +78,7 @@ class ParamClient:
     def __init__(
         self,
         sysid: int,
-        send: Callable[[M.MAVLink_message], bool],
+        send: Callable[[MAVLinkMessage], bool],
         *,
         target_compid: int = M.MAV_COMP_ID_AUTOPILOT1,
         timeout_s: float = 0.5,
@@ -93,7 +93,7 @@ class ParamClient:
         self._waiting: dict[str, list[asyncio.Future[ParamValue]]] = {}
         self._locks: dict[str, asyncio.Lock] = {}
 
-    def handle_param_value(self, m: M.MAVLink_message) -> None:
+    def handle_param_value(self, m: MAVLinkMessage) -> None:
         name = param_name(m.param_id)
         try:
             ptype = ParamType(m.param_type)
@@ -113,7 +113,7 @@ class ParamClient:
         async with self._lock(name):
             return await self._exchange(
                 name,
-                lambda: M.MAVLink_param_request_read_message(
+                lambda: MAVLinkMessage(
                     self.sysid, self.target_compid, name.encode(), -1
                 ),
             )
@@ -131,7 +131,7 @@ class ParamClient:
         async with self._lock(name):
             stored = await self._exchange(
                 name,
-                lambda: M.MAVLink_param_set_message(
+                lambda: MAVLinkMessage(
                     self.sysid, self.target_compid, name.encode(), raw, param_type
                 ),
             )

@@ -17,7 +17,7 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from protocol.mavlink import mavlink
+from protocol.mavlink import MAVLinkMessage, mavlink
 
 from . import frames
 from .frames import LocalFrame, Quaternion, Vec3
@@ -105,7 +105,7 @@ class AttitudeTarget:
 
 def position_target_message(
     target: PositionTarget, frame: LocalFrame, sysid: int, compid: int
-) -> M.MAVLink_set_position_target_local_ned_message:
+) -> MAVLinkMessage:
     """SET_POSITION_TARGET_LOCAL_NED (MAV_FRAME_LOCAL_NED) for a world-ENU target."""
     zero = (0.0, 0.0, 0.0)
     pos = frame.position_to_local(target.position) if target.position is not None else zero
@@ -119,7 +119,7 @@ def position_target_message(
 
 def attitude_target_message(
     target: AttitudeTarget, sysid: int, compid: int
-) -> M.MAVLink_set_attitude_target_message:
+) -> MAVLinkMessage:
     return M.MAVLink_set_attitude_target_message(
         0, sysid, compid, ATTITUDE_TYPE_MASK, list(target.q_ned), 0.0, 0.0, 0.0, target.thrust
     )
@@ -127,8 +127,8 @@ def attitude_target_message(
 
 @dataclass
 class _Stream:
-    send: Callable[[M.MAVLink_message], bool]
-    message: M.MAVLink_message
+    send: Callable[[MAVLinkMessage], bool]
+    message: MAVLinkMessage
     period: float  # wall s
     next_due: float
     started: float
@@ -148,9 +148,9 @@ class SetpointScheduler:
     def set(
         self,
         key: int,
-        message: M.MAVLink_message,
+        message: MAVLinkMessage,
         period: float,
-        send: Callable[[M.MAVLink_message], bool],
+        send: Callable[[MAVLinkMessage], bool],
     ) -> None:
         """Stream ``message`` every ``period`` wall seconds (replacing what ``key`` sent)."""
         s = self._streams.get(key)
@@ -174,7 +174,7 @@ class SetpointScheduler:
         s = self._streams.get(key)
         return s.started if s is not None else None
 
-    def message(self, key: int) -> M.MAVLink_message | None:
+    def message(self, key: int) -> MAVLinkMessage | None:
         s = self._streams.get(key)
         return s.message if s is not None else None
 

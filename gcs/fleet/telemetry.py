@@ -12,7 +12,7 @@ from collections import deque
 from collections.abc import Callable
 
 from protocol.geodesy import GeoOrigin
-from protocol.mavlink import mavlink
+from protocol.mavlink import MAVLinkMessage, mavlink
 from protocol.px4 import FlightMode, decode_custom_mode
 
 from . import frames
@@ -57,7 +57,7 @@ class TelemetryTracker:
         self.frame_from_home: LocalFrame | None = None
         self.vehicle_time_s: float | None = None
         self.texts: deque[StatusText] = deque(maxlen=statustext_history)
-        self._handlers: dict[int, Callable[[M.MAVLink_message], None]] = {
+        self._handlers: dict[int, Callable[[MAVLinkMessage], None]] = {
             M.MAVLINK_MSG_ID_HEARTBEAT: self._heartbeat,
             M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: self._extended_sys_state,
             M.MAVLINK_MSG_ID_SYS_STATUS: self._sys_status,
@@ -80,7 +80,7 @@ class TelemetryTracker:
     def handles(self, msg_id: int) -> bool:
         return msg_id in self._handlers
 
-    def handle(self, msg: M.MAVLink_message) -> bool:
+    def handle(self, msg: MAVLinkMessage) -> bool:
         """Apply one message; True if it was telemetry this tracker uses."""
         fn = self._handlers.get(msg.get_msgId())
         if fn is None:

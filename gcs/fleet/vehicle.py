@@ -15,7 +15,7 @@ from collections.abc import Callable, Coroutine
 from pathlib import Path
 from typing import Any
 
-from protocol.mavlink import mavlink
+from protocol.mavlink import MAVLinkMessage, mavlink
 from protocol.px4 import FlightMode
 
 from . import frames
@@ -159,7 +159,7 @@ class VehicleHandle:
             message_age_s=None if msg_age is None else self._clock.sim(msg_age),
         )
 
-    def _on_message(self, msg: M.MAVLink_message) -> None:
+    def _on_message(self, msg: MAVLinkMessage) -> None:
         now = self._loop.time() if self._loop is not None else 0.0
         self._watch.traffic(now)
         mid = msg.get_msgId()
@@ -443,7 +443,7 @@ class VehicleHandle:
         msg = attitude_target_message(target, self.sysid, self._cfg.target_compid)
         self._stream(msg, self._cfg.attitude_rate_hz)
 
-    def _stream(self, msg: M.MAVLink_message, rate_hz: float) -> None:
+    def _stream(self, msg: MAVLinkMessage, rate_hz: float) -> None:
         if not self._scheduler.active(self.sysid):
             self._stream_since_vt = self._tracker.vehicle_time_s
             self._stream_since_wall = asyncio.get_running_loop().time()
@@ -512,7 +512,7 @@ def _vec(v) -> Vec3 | None:
     out = tuple(float(c) for c in v)
     if len(out) != 3:
         raise ValueError(f"expected 3 components, got {len(out)}")
-    return out  # type: ignore[return-value]
+    return out
 
 
 __all__ = ["VehicleHandle"]
