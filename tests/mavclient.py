@@ -21,9 +21,13 @@ class MavClient:
     time (an unread UDP socket overflows within a second at vehicle rates and then drops
     exactly the frames a test waits for); ``wait`` consumes what it queued, in order."""
 
-    def __init__(self, port: int, sysid: int = 1) -> None:
+    def __init__(
+        self, port: int, sysid: int = 1, source_system: int = 245, source_component: int = 190
+    ) -> None:
         self.conn = mavutil.mavlink_connection(
-            f"udpin:127.0.0.1:{port}", source_system=245, source_component=190
+            f"udpin:127.0.0.1:{port}",
+            source_system=source_system,
+            source_component=source_component,
         )
         self.sysid = sysid
         self.lock = threading.Lock()
