@@ -21,7 +21,7 @@ from . import commander as cmdr
 from .control import AttitudeSetpoint, RatesSetpoint, TrajectorySetpoint
 from .params import ParamError, decode_bytewise, encode_bytewise
 from .rotation import q_normalized, q_to_euler
-from .telemetry import StreamTable, TelemetryBuilder
+from .telemetry import MAVLINK_MSG_ID_PROTOCOL_VERSION, StreamTable, TelemetryBuilder
 from .vehicle import VehicleModel
 
 log = logging.getLogger(__name__)
@@ -64,6 +64,8 @@ _MAX_RATE = 20.0
 _RELATIVE_ALT_FRAMES = (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
 _AMSL_FRAMES = (M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_INT)
 _POSITION_COMMANDS = (M.MAV_CMD_DO_REPOSITION, M.MAV_CMD_NAV_TAKEOFF)
+# Sent when asked (REQUEST_MESSAGE), never streamed: PX4 has no stream for these.
+_ON_REQUEST_ONLY = (M.MAVLINK_MSG_ID_AUTOPILOT_VERSION, MAVLINK_MSG_ID_PROTOCOL_VERSION)
 
 
 class Rejected(ValueError):
@@ -378,6 +380,8 @@ class MessageHandler:
             return self._request_message(link, int(p[0]) if math.isfinite(p[0]) else -1)
         if command == M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             return self._request_message(link, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+        if command == M.MAV_CMD_REQUEST_PROTOCOL_VERSION:
+            return self._request_message(link, MAVLINK_MSG_ID_PROTOCOL_VERSION)
         if command == M.MAV_CMD_GET_HOME_POSITION:
             return self._request_message(link, M.MAVLINK_MSG_ID_HOME_POSITION)
         if command == M.MAV_CMD_SET_MESSAGE_INTERVAL:
@@ -401,7 +405,7 @@ class MessageHandler:
         msg_id = int(p[0])
         if msg_id == M.MAVLINK_MSG_ID_HEARTBEAT:
             return cmdr.FAILED  # PX4's heartbeat rate is fixed
-        if not self.tm.can_build(msg_id) or msg_id == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
+        if not self.tm.can_build(msg_id) or msg_id in _ON_REQUEST_ONLY:
             return cmdr.DENIED
         return cmdr.ACCEPTED if link.streams.set_interval_us(msg_id, p[1]) else cmdr.DENIED
 
