@@ -252,6 +252,22 @@ def plot_top_view(
     frames = _frames or _Frames(recording)
     fig = Figure(figsize=(7.0, 7.0))
     ax = fig.add_subplot()
+    draw_top_view(ax, recording, report, _frames=frames)
+    return _finish(fig, ax, ("x east (m)", "y north (m)"), scenario, report, "best", path)
+
+
+def draw_top_view(
+    ax: Any,
+    recording: Recording,
+    report: Mapping[str, Any],
+    *,
+    target: np.ndarray | None = None,
+    _frames: _Frames | None = None,
+) -> None:
+    """The top view's lines and patches onto ``ax`` (no labels or title). ``target``: the
+    target's track (T, 2+) to draw instead of the recorded one (e.g. for a recording read
+    back from CSV, which has no target)."""
+    frames = _frames or _Frames(recording)
     colours = _colours(recording.n_vehicles)
     hunt_p = frames.hunt(recording.positions)
     pre_p = frames.pre(recording.positions)
@@ -264,7 +280,7 @@ def plot_top_view(
         ax.plot(hunt_p[:, i, 0], hunt_p[:, i, 1], color=c, lw=1.6, label=f"hunter {sysid}")
         ax.plot(starts[i, 0], starts[i, 1], "o", color=c, mec="k", mew=0.5)
         ax.plot(verts[i, 0], verts[i, 1], "^", color=c, mec="k", mew=0.5, ms=8)
-    tgt = frames.hunt(recording.targets)
+    tgt = frames.hunt(recording.targets) if target is None else np.asarray(target, float)
     tgt = tgt[np.all(np.isfinite(tgt), axis=1)]
     if tgt.shape[0]:
         ax.plot(tgt[:, 0], tgt[:, 1], color="k", lw=1.2, label="target")
@@ -285,7 +301,6 @@ def plot_top_view(
             ax.plot(track[:, 0], track[:, 1], color="0.4", ls=":", lw=1.0)
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
-    return _finish(fig, ax, ("x east (m)", "y north (m)"), scenario, report, "best", path)
 
 
 def plot_vertex_error(

@@ -1,4 +1,4 @@
-"""The run report: one JSON object per run, and the demo's comparison table.
+"""The run report: one JSON object per run, and the comparison table (compare and demo).
 
 :func:`build_report` returns a dict with exactly these fields::
 
@@ -176,67 +176,80 @@ def write_report_json(report: Mapping[str, Any], path: str | Path) -> Path:
 
 
 # ---------------------------------------------------------------------------------------------
-# the demo's table
+# the comparison table (``uav-hunt compare`` and ``uav-hunt demo``)
 
-TABLE_COLUMNS = (
-    "figure",
+# The keys of one comparison row (:func:`mission.analysis.compare.aggregate`), in order.
+COMPARE_KEYS: tuple[str, ...] = (
+    "scenario",
+    "strategy",
+    "runs",
     "captured",
-    "capture time s",
-    "total length m",
-    "paper m",
-    "lower bound m",
-    "length/bound",
+    "capture_time_s_mean",
+    "capture_time_s_sd",
+    "total_path_length_m_mean",
+    "total_path_length_m_sd",
+    "lower_bound_m",
+    "length_over_bound_mean",
+    "capture_time_bound_s",
+    "min_separation_m_min",
+    "collisions",
+    "rms_jerk_m_s3_mean",
+    "paper_total_path_length_m",
 )
 
+# (header, key) of each table column; every key of COMPARE_KEYS has one column.
+TABLE_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("scenario", "scenario"),
+    ("strategy", "strategy"),
+    ("runs", "runs"),
+    ("captured", "captured"),
+    ("capture s", "capture_time_s_mean"),
+    ("capture sd", "capture_time_s_sd"),
+    ("length m", "total_path_length_m_mean"),
+    ("length sd", "total_path_length_m_sd"),
+    ("bound m", "lower_bound_m"),
+    ("length/bound", "length_over_bound_mean"),
+    ("time bound s", "capture_time_bound_s"),
+    ("min sep m", "min_separation_m_min"),
+    ("collisions", "collisions"),
+    ("rms jerk m/s3", "rms_jerk_m_s3_mean"),
+    ("paper m", "paper_total_path_length_m"),
+)
+TABLE_DIGITS = 3  # the rows' floats are rounded to this many decimals: the table shows them
 
-def _cell(x: Any, digits: int = 2) -> str:
+
+def _cell(x: Any, digits: int = TABLE_DIGITS) -> str:
     if x is None:
         return "-"
     if isinstance(x, bool):
         return "yes" if x else "no"
-    if isinstance(x, int | float):
+    if isinstance(x, int):
+        return str(x)
+    if isinstance(x, float):
         return f"{x:.{digits}f}" if math.isfinite(x) else "-"
     return str(x)
 
 
-def format_table(rows: Sequence[Mapping[str, Any]]) -> str:
-    """A fixed-width text table, one line per result, columns :data:`TABLE_COLUMNS`.
-
-    Each row is a report (``build_report``) or any mapping with ``total_path_length_m``,
-    ``lower_bound_m``, ``captured``, ``capture_time_s``; ``figure`` (default: its
-    ``scenario``) names the line and ``paper_m`` (default: :data:`PAPER_TOTAL_LENGTH_M` for
-    the figure and its ``strategy``, default ``pso``) the paper's total length.
-    length/bound = total length / lower bound.
-    """
-    body = []
-    for row in rows:
-        figure = row.get("figure", row.get("scenario", "?"))
-        strategy = row.get("strategy", "pso")
-        paper = row.get("paper_m", PAPER_TOTAL_LENGTH_M.get((str(figure), str(strategy))))
-        total = row.get("total_path_length_m")
-        bound = row.get("lower_bound_m")
-        ratio = total / bound if total is not None and bound else None
-        body.append(
-            [
-                str(figure),
-                _cell(bool(row.get("captured", False))),
-                _cell(row.get("capture_time_s")),
-                _cell(total),
-                _cell(paper),
-                _cell(bound),
-                _cell(ratio),
-            ]
-        )
-    widths = [
-        max(len(h), *(len(r[j]) for r in body)) if body else len(h)
-        for j, h in enumerate(TABLE_COLUMNS)
-    ]
+def format_table(rows: Sequence[Mapping[str, Any]], *, markdown: bool = False) -> str:
+    """The comparison table, one line per row (:data:`COMPARE_KEYS`), columns
+    :data:`TABLE_COLUMNS`: fixed-width text, or a GitHub markdown table. Floats print with
+    :data:`TABLE_DIGITS` decimals (the rows carry them rounded so, so the table shows exactly
+    the rows' numbers); None prints as ``-``. The one table of ``compare`` and ``demo``."""
+    headers = [h for h, _ in TABLE_COLUMNS]
+    body = [[_cell(row.get(key)) for _, key in TABLE_COLUMNS] for row in rows]
+    if markdown:
+        out = ["| " + " | ".join(headers) + " |"]
+        out.append("|" + "|".join(["---"] * 2 + ["---:"] * (len(headers) - 2)) + "|")
+        out.extend("| " + " | ".join(r) + " |" for r in body)
+        return "\n".join(out) + "\n"
+    widths = [max(len(h), *(len(r[j]) for r in body)) if body else len(h)
+              for j, h in enumerate(headers)]
 
     def line(cells: Sequence[str]) -> str:
-        first = cells[0].ljust(widths[0])
-        rest = [c.rjust(w) for c, w in zip(cells[1:], widths[1:], strict=True)]
-        return "  ".join([first, *rest]).rstrip()
+        left = [c.ljust(w) for c, w in zip(cells[:2], widths[:2], strict=True)]
+        rest = [c.rjust(w) for c, w in zip(cells[2:], widths[2:], strict=True)]
+        return "  ".join([*left, *rest]).rstrip()
 
-    out = [line(TABLE_COLUMNS), line(["-" * w for w in widths])]
+    out = [line(headers), line(["-" * w for w in widths])]
     out.extend(line(r) for r in body)
     return "\n".join(out) + "\n"

@@ -154,52 +154,29 @@ def test_moving_target_report_tracks():
 
 
 def test_format_table():
-    rows = [
-        {
-            "figure": "fig4",
-            "captured": True,
-            "capture_time_s": 3.2,
-            "total_path_length_m": 20.0,
-            "lower_bound_m": 17.44,
-        },
-        {
-            "scenario": "fig6",
-            "strategy": "sliding_mode",
-            "captured": False,
-            "capture_time_s": None,
-            "total_path_length_m": 70.0,
-            "lower_bound_m": 24.14,
-        },
-        {
-            "figure": "fig7",
-            "captured": True,
-            "capture_time_s": 5.0,
-            "total_path_length_m": 30.0,
-            "lower_bound_m": None,
-            "paper_m": None,
-        },
+    # the table of compare and demo: one line per comparison row; see tests/mission/test_compare.py
+    from mission.analysis.compare import aggregate
+
+    reports = [
+        {"scenario": "fig4", "strategy": "pso", "captured": True, "capture_time_s": 3.2,
+         "total_path_length_m": 20.0, "lower_bound_m": 17.44},
+        {"scenario": "fig6", "strategy": "sliding_mode", "captured": False,
+         "capture_time_s": None, "total_path_length_m": 70.0, "lower_bound_m": 24.14},
+        {"scenario": "fig7", "strategy": "pso", "captured": True, "capture_time_s": 5.0,
+         "total_path_length_m": 30.0, "lower_bound_m": None},
     ]
-    text = format_table(rows)
-    lines = text.splitlines()
-    assert lines[0].split("  ")[0] == "figure"
-    for column in (
-        "figure",
-        "captured",
-        "capture time s",
-        "total length m",
-        "paper m",
-        "lower bound m",
-        "length/bound",
-    ):
-        assert column in lines[0]
+    lines = format_table(aggregate(reports)).splitlines()
+    assert lines[0].split("  ")[0] == "scenario"
     assert len(lines) == 2 + 3
     assert len({len(line) for line in lines[:2]}) == 1  # fixed width
-    fig4 = lines[2].split()
-    assert fig4 == ["fig4", "yes", "3.20", "20.00", "26.30", "17.44", "1.15"]
-    assert lines[3].split() == ["fig6", "no", "-", "70.00", "65.51", "24.14", "2.90"]
-    assert lines[4].split() == ["fig7", "yes", "5.00", "30.00", "-", "-", "-"]
-    # right-aligned numbers: the columns line up
-    assert lines[2].index("26.30") + 5 == lines[3].index("65.51") + 5
+    cols = [c for c in lines[0].split("  ") if c]
+    fig4 = dict(zip(cols, lines[2].split(), strict=True))
+    assert fig4["length m"] == "20.000" and fig4["paper m"] == "26.300"
+    assert fig4["bound m"] == "17.440" and fig4["length/bound"] == "1.147"
+    fig6 = dict(zip(cols, lines[3].split(), strict=True))
+    assert fig6["captured"] == "0" and fig6["capture s"] == "-" and fig6["paper m"] == "65.510"
+    fig7 = dict(zip(cols, lines[4].split(), strict=True))
+    assert fig7["bound m"] == "-" and fig7["length/bound"] == "-" and fig7["paper m"] == "-"
 
 
 def test_plots_are_png_files_and_fast(tmp_path):
