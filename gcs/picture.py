@@ -181,9 +181,13 @@ class PictureState:
                 removed = table.pop(parsed.ident, None) is not None
                 self._changed.notify_all()
             return removed
-        expected = TargetSample if parsed.kind == "target" else Obstacle
+        data = payload if payload is not None else b""
+        value: TargetSample | Obstacle
         try:
-            value = decode(payload if payload is not None else b"", expected)
+            if parsed.kind == "target":
+                value = decode(data, TargetSample)
+            else:
+                value = decode(data, Obstacle)
             if value.id != parsed.ident:
                 raise PayloadError(f"id {value.id!r} does not match the key")
         except PayloadError as exc:

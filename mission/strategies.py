@@ -84,7 +84,7 @@ def make_strategy(scenario: Scenario) -> Strategy:
     params = strategy_params(name, scenario.strategy.params)
     b = scenario.arena.bounds
     limits = TrajectoryLimits(v_max=scenario.limits.v_max, a_max=scenario.limits.a_max)
-    arena = (tuple(b.lower), tuple(b.upper))
+    arena = (b.lower, b.upper)
     if name == "pso":
         config = dataclasses.replace(
             params,

@@ -31,11 +31,11 @@ SPEED_FACTOR_MIN = 0.05
 SPEED_FACTOR_MAX = 100.0
 
 
-def check_speed_factor(k: float) -> float:
+def check_speed_factor(k: float | str) -> float:
     """``k`` as a float if it is a speed factor every process accepts, else ValueError.
 
-    The message names the range and the value, ready to follow an option name:
-    ``f"--speed: {exc}"``.
+    ``k`` is a number or its text (a command-line value). The message names the range and
+    the value, ready to follow an option name: ``f"--speed: {exc}"``.
     """
     try:
         value = float(k)

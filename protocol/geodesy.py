@@ -15,6 +15,8 @@ EARTH_RADIUS_M = 6371000.0
 
 @dataclass(frozen=True)
 class GeoOrigin:
+    """The geodetic origin of the local frame: latitude, longitude (degrees), altitude (m)."""
+
     lat_deg: float
     lon_deg: float
     alt_m: float

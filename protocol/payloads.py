@@ -152,7 +152,8 @@ class TargetSample:
     def predict(self, t: float) -> Vec3:
         """Position extrapolated at constant velocity to simulation time ``t``."""
         dt = t - self.t
-        return tuple(p + v * dt for p, v in zip(self.position, self.velocity, strict=True))  # type: ignore[return-value]
+        (px, py, pz), (vx, vy, vz) = self.position, self.velocity
+        return (px + vx * dt, py + vy * dt, pz + vz * dt)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -236,8 +237,15 @@ class Obstacle:
         t: float = 0.0,
     ) -> Obstacle:
         return cls(
-            id, "cylinder", (x, y, base_z), radius=radius, height=height, velocity=velocity, t=t
-        )  # type: ignore[arg-type]
+            id,
+            "cylinder",
+            (x, y, base_z),
+            radius=radius,
+            height=height,
+            # any 3 numbers: __post_init__ checks them and stores them as a Vec3
+            velocity=velocity,  # type: ignore[arg-type]
+            t=t,
+        )
 
     @classmethod
     def sphere(
@@ -248,6 +256,7 @@ class Obstacle:
         velocity: Sequence[float] = (0.0, 0.0, 0.0),
         t: float = 0.0,
     ) -> Obstacle:
+        # any 3 numbers: __post_init__ checks them and stores them as Vec3s
         return cls(id, "sphere", centre, radius=radius, velocity=velocity, t=t)  # type: ignore[arg-type]
 
     @classmethod
@@ -259,6 +268,7 @@ class Obstacle:
         velocity: Sequence[float] = (0.0, 0.0, 0.0),
         t: float = 0.0,
     ) -> Obstacle:
+        # any 3 numbers: __post_init__ checks them and stores them as Vec3s
         return cls(id, "box", centre, half_extents=half_extents, velocity=velocity, t=t)  # type: ignore[arg-type]
 
     @property
@@ -289,8 +299,8 @@ class Obstacle:
         if not self.is_moving:
             return replace(self, t=max(t, 0.0))
         dt = t - self.t
-        centre = tuple(c + v * dt for c, v in zip(self.centre, self.velocity, strict=True))
-        return replace(self, centre=centre, t=max(t, 0.0))
+        (cx, cy, cz), (vx, vy, vz) = self.centre, self.velocity
+        return replace(self, centre=(cx + vx * dt, cy + vy * dt, cz + vz * dt), t=max(t, 0.0))
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {

@@ -10,6 +10,8 @@ from enum import IntEnum
 
 
 class MainMode(IntEnum):
+    """PX4's main modes (PX4_CUSTOM_MAIN_MODE_*), bits 16..23 of custom_mode."""
+
     MANUAL = 1
     ALTCTL = 2
     POSCTL = 3
@@ -20,6 +22,8 @@ class MainMode(IntEnum):
 
 
 class AutoSubMode(IntEnum):
+    """PX4's AUTO sub-modes (PX4_CUSTOM_SUB_MODE_AUTO_*), bits 24..31 of custom_mode."""
+
     NONE = 0
     READY = 1
     TAKEOFF = 2

@@ -257,7 +257,7 @@ def close_quietly(session: zenoh.Session | None) -> None:
         return
     try:
         if not session.is_closed():
-            session.close()
+            session.close()  # type: ignore[no-untyped-call]  # zenoh's stub leaves close() unannotated
     except Exception:  # noqa: BLE001 - closing must not mask the real error
         log.debug("closing the zenoh session failed", exc_info=True)
 

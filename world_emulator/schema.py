@@ -233,6 +233,8 @@ class Table(BaseModel):
 
 
 class BoundsTable(Table):
+    """``[arena.bounds]``: the arena box's ``lower`` and ``upper`` corners (m, ENU)."""
+
     lower: Point3
     upper: Point3
 
@@ -248,12 +250,16 @@ class BoundsTable(Table):
 
 
 class StaticTable(Table):
+    """``[target]`` with ``motion = "static"``: a target standing at ``position``."""
+
     motion: Literal["static"] = "static"
     id: TargetId = "0"
     position: Point3
 
 
 class CircleTable(Table):
+    """``[target]`` with ``motion = "circle"``: a target circling ``centre``."""
+
     motion: Literal["circle"]
     id: TargetId = "0"
     centre: Point3
@@ -264,6 +270,8 @@ class CircleTable(Table):
 
 
 class WaypointsTable(Table):
+    """``[target]`` with ``motion = "waypoints"``: a target flying its waypoints."""
+
     motion: Literal["waypoints"]
     id: TargetId = "0"
     waypoints: Annotated[Points3, Field(min_length=1)]
@@ -271,6 +279,8 @@ class WaypointsTable(Table):
 
 
 class EvasiveTable(Table):
+    """``[target]`` with ``motion = "evasive"``: a target fleeing the hunters."""
+
     motion: Literal["evasive"]
     id: TargetId = "0"
     start: Point3
@@ -294,6 +304,8 @@ TargetTable = Annotated[
 
 
 class CylinderTable(Table):
+    """An ``[[obstacles]]`` cylinder: base centre (x, y[, z]), radius, height."""
+
     kind: Literal["cylinder"]
     id: ObstacleId
     centre: Centre23
@@ -303,6 +315,8 @@ class CylinderTable(Table):
 
 
 class SphereTable(Table):
+    """An ``[[obstacles]]`` sphere: centre and radius."""
+
     kind: Literal["sphere"]
     id: ObstacleId
     centre: Point3
@@ -311,6 +325,8 @@ class SphereTable(Table):
 
 
 class BoxTable(Table):
+    """An ``[[obstacles]]`` axis-aligned box: centre and half extents."""
+
     kind: Literal["box"]
     id: ObstacleId
     centre: Point3

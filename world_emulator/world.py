@@ -56,7 +56,7 @@ def _vec3(value: Any, name: str) -> Vec3:
     items = tuple(float(v) for v in value)
     if len(items) != 3 or not all(math.isfinite(v) for v in items):
         raise WorldError(name, f"expected 3 finite numbers, got {value!r}")
-    return items  # type: ignore[return-value]
+    return items  # len() == 3 narrows it to a Vec3
 
 
 def _positive(value: float, name: str, *, zero: bool = False) -> None:
@@ -102,6 +102,8 @@ class TargetState:
 
 
 class TargetMotion(Protocol):
+    """How a target moves: its ``start`` state and ``advance`` to time ``t``."""
+
     def start(self) -> TargetState: ...
 
     def advance(
@@ -126,6 +128,8 @@ class _Analytic:
 
 @dataclass(frozen=True)
 class StaticTarget(_Analytic):
+    """A target that stays at ``position``."""
+
     position: Vec3
 
     def __post_init__(self) -> None:
@@ -334,7 +338,8 @@ def obstacle_at(obstacle: Obstacle, t: float, bounds: Bounds) -> Obstacle:
         new_velocity.append(v)
     if obstacle.kind == "cylinder":
         new_centre[2] -= obstacle.height / 2.0
-    return replace(obstacle, centre=tuple(new_centre), velocity=tuple(new_velocity), t=t)
+    (cx, cy, cz), (vx, vy, vz) = new_centre, new_velocity
+    return replace(obstacle, centre=(cx, cy, cz), velocity=(vx, vy, vz), t=t)
 
 
 # ---------------------------------------------------------------------------------------------

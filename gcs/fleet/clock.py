@@ -12,6 +12,8 @@ import math
 
 
 class SimClock:
+    """Simulation seconds on the event loop's clock: wall seconds since ``start`` times K."""
+
     def __init__(self, speed_factor: float = 1.0) -> None:
         if not (math.isfinite(speed_factor) and speed_factor > 0):
             raise ValueError(f"speed_factor must be positive, got {speed_factor}")

@@ -24,6 +24,8 @@ MAX_IN_PROGRESS = 20  # IN_PROGRESS acks accepted per try before giving up
 
 
 class CommandClient:
+    """One vehicle's MAVLink commands: COMMAND_LONG / COMMAND_INT, matched acks, retries."""
+
     def __init__(
         self,
         sysid: int,

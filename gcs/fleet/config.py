@@ -20,6 +20,8 @@ M = mavlink
 
 @dataclass(frozen=True)
 class FleetConfig:
+    """The fleet's settings: origin, speed factor K, GCS ids, rates, timeouts, tlogs."""
+
     origin: GeoOrigin = field(default_factory=lambda: GeoOrigin(*DEFAULT_ORIGIN))
     speed_factor: float = 1.0  # K: simulation s per wall s (1 with real PX4)
     gcs_sysid: int = 255

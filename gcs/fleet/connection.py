@@ -26,6 +26,8 @@ MAX_INSTANCE = 249  # sysid 1..250
 
 @dataclass(frozen=True)
 class ConnectionSpec:
+    """A parsed connection string: ``udpin`` or ``udpout``, host and port."""
+
     mode: Mode
     host: str
     port: int

@@ -44,6 +44,8 @@ class LinkBack:
 
 @dataclass(frozen=True)
 class ModeChanged:
+    """A vehicle's PX4 flight mode changed (None: unknown)."""
+
     sysid: int
     old: FlightMode | None
     new: FlightMode | None
@@ -51,12 +53,16 @@ class ModeChanged:
 
 @dataclass(frozen=True)
 class ArmedChanged:
+    """A vehicle was armed or disarmed."""
+
     sysid: int
     armed: bool
 
 
 @dataclass(frozen=True)
 class LandedStateChanged:
+    """A vehicle's MAV_LANDED_STATE changed."""
+
     sysid: int
     old: int
     new: int
@@ -133,6 +139,8 @@ class EventSubscription:
 
 
 class EventBus:
+    """Hands every published fleet event to each subscription's queue."""
+
     def __init__(self) -> None:
         self._subscribers: list[EventSubscription] = []
 

@@ -26,6 +26,8 @@ Address = tuple[str, int]
 
 
 class MavlinkLink(asyncio.DatagramProtocol):
+    """One vehicle's UDP MAVLink link: parses, filters by system id, sends, logs to tlog."""
+
     def __init__(
         self,
         spec: ConnectionSpec,

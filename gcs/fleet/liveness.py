@@ -14,6 +14,8 @@ log = logging.getLogger(__name__)
 
 
 class LinkWatch:
+    """Declares a link lost after a heartbeat timeout and back when traffic returns."""
+
     def __init__(
         self,
         timeout_wall_s: float,

@@ -61,6 +61,8 @@ def _float32(value: float) -> float:
 
 @dataclass(frozen=True)
 class ParamValue:
+    """A parameter as PARAM_VALUE reports it: name, decoded value, type, index, count."""
+
     name: str
     value: int | float
     type: ParamType
@@ -75,6 +77,8 @@ def param_name(raw: str | bytes) -> str:
 
 
 class ParamClient:
+    """One vehicle's parameter protocol: read and verified set, with retries."""
+
     def __init__(
         self,
         sysid: int,

@@ -40,6 +40,8 @@ class Attitude:
 
 @dataclass(frozen=True)
 class Battery:
+    """A vehicle's battery: voltage, current, remaining charge and the message it came from."""
+
     voltage_v: float | None
     current_a: float | None
     remaining: float | None  # 0..1
@@ -48,6 +50,8 @@ class Battery:
 
 @dataclass(frozen=True)
 class VehicleState:
+    """What the fleet knows of one vehicle at one instant (world ENU, SI units)."""
+
     sysid: int
     connected: bool  # heartbeat seen and the link not lost
     link_lost: bool

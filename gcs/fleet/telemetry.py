@@ -27,6 +27,8 @@ FRAME_MOVED_M = 0.01  # a local-frame update further than this is logged
 
 
 class TelemetryTracker:
+    """Accumulates one vehicle's telemetry; ``snapshot()`` gives its VehicleState."""
+
     def __init__(
         self,
         sysid: int,

@@ -26,6 +26,8 @@ def tlog_path(directory: str | Path, sysid: int, started: datetime | None = None
 
 
 class TlogWriter:
+    """Writes a .tlog: each MAVLink frame after its microsecond timestamp."""
+
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)

@@ -53,6 +53,8 @@ HOME_ID = M.MAVLINK_MSG_ID_HOME_POSITION
 
 
 class VehicleHandle:
+    """One vehicle of the fleet: its link, state, commands, parameters and setpoints."""
+
     def __init__(
         self,
         sysid: int,

@@ -28,6 +28,8 @@ from protocol.constants import VEHICLE_RADIUS_M
 
 @dataclass(frozen=True)
 class GuardParams:
+    """The guard's vehicle radius, influence and keep-out clearances (m), gain and cap."""
+
     vehicle_radius_m: float = VEHICLE_RADIUS_M
     influence_m: float = 0.3  # edge clearance where repulsion starts (plans keep 0.4)
     keep_out_m: float = 0.15  # minimum edge clearance of a position setpoint

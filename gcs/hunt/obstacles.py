@@ -95,9 +95,8 @@ def inflated(obstacle: Obstacle, amount: float) -> Obstacle:
     if isinstance(obstacle, Sphere):
         return Sphere(center=obstacle.center, radius=obstacle.radius + amount)
     if isinstance(obstacle, Box):
-        return Box(
-            center=obstacle.center, half_sizes=tuple(h + amount for h in obstacle.half_sizes)
-        )
+        hx, hy, hz = obstacle.half_sizes
+        return Box(center=obstacle.center, half_sizes=(hx + amount, hy + amount, hz + amount))
     raise TypeError(f"not an obstacle: {obstacle!r}")
 
 
@@ -236,4 +235,4 @@ def from_payload(obstacle: ObstaclePayload) -> Obstacle:
         return Cylinder(center=(x, y), radius=obstacle.radius, base=z, height=obstacle.height)
     if obstacle.kind == "sphere":
         return Sphere(center=(x, y, z), radius=obstacle.radius)
-    return Box(center=(x, y, z), half_sizes=tuple(obstacle.half_extents))
+    return Box(center=(x, y, z), half_sizes=obstacle.half_extents)

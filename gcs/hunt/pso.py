@@ -208,10 +208,12 @@ def plan_paths(
     frac = np.linspace(0.0, 1.0, n_w + 2)[1:-1]
     straight = starts[:, None, :] + frac[None, :, None] * (goals - starts)[:, None, :]  # (H,n,3)
 
+    straight_paths: Sequence[PlannedPath | None]
     if params.skip_feasible_straight:
-        straight_paths = [_path_value(basis, starts[h], straight[h], goals[h], obs)
-                          for h in range(n_h)]
-        active = np.array([not sp.feasible for sp in straight_paths], dtype=bool)
+        planned = [_path_value(basis, starts[h], straight[h], goals[h], obs)
+                   for h in range(n_h)]
+        active = np.array([not sp.feasible for sp in planned], dtype=bool)
+        straight_paths = planned
     else:
         straight_paths = [None] * n_h
         active = np.ones(n_h, dtype=bool)
@@ -219,16 +221,18 @@ def plan_paths(
     iterations = 0
     best_wps: dict[int, np.ndarray] = {}
     if idx.size:
-        best_wps, iterations = _optimise(
+        optimised, iterations = _optimise(
             starts[idx], goals[idx], straight[idx], basis, obs, rng, params, arena
         )
-        best_wps = {int(h): best_wps[k] for k, h in enumerate(idx)}
-    paths = []
+        best_wps = {int(h): optimised[k] for k, h in enumerate(idx)}
+    paths: list[PlannedPath] = []
     for h in range(n_h):
         if h in best_wps:
             paths.append(_path_value(basis, starts[h], best_wps[h], goals[h], obs))
         else:
-            paths.append(straight_paths[h])
+            straight_path = straight_paths[h]
+            assert straight_path is not None  # the swarm plans every hunter without one
+            paths.append(straight_path)
     return PlanResult(paths=tuple(paths), iterations=iterations)
 
 

@@ -58,8 +58,11 @@ def params_from_mapping(
     ``exclude`` names fields a table may not set; the fields of each nested dataclass
     named in ``flatten`` are read at the top level. ``strategy`` is kept for callers.
     """
-    model = params_model(cls, tuple(exclude), tuple(flatten))
-    return TypeAdapter(model).validate_python(dict(overrides or {}))._built  # type: ignore[attr-defined]
+    # params_model is cached: its arguments must be Hashable, which mypy sees a type is, but
+    # not a type[P]
+    dataclass_type: type = cls
+    model = params_model(dataclass_type, tuple(exclude), tuple(flatten))
+    return TypeAdapter(model).validate_python(dict(overrides or {}))._built
 
 
 class _ParamsTable(BaseModel):
@@ -93,7 +96,7 @@ def _table_type(hint: Any) -> Any:
 @functools.cache
 def params_model(
     cls: type, exclude: tuple[str, ...] = (), flatten: tuple[str, ...] = ()
-) -> type[BaseModel]:
+) -> type[_ParamsTable]:
     """The pydantic model of a table of ``cls``'s fields (see :func:`params_from_mapping`);
     a valid table's ``_built`` is the ``cls`` instance."""
     hints = typing.get_type_hints(cls)
@@ -131,10 +134,12 @@ def params_model(
         self._built = dataclasses.replace(base, **changes)  # __post_init__ checks: ValueError
         return self
 
-    return create_model(  # type: ignore[call-overload, no-any-return]
+    return create_model(
         f"{cls.__name__}Table",
         __base__=_ParamsTable,
-        __validators__={"_build": model_validator(mode="after")(build)},
+        # pydantic types __validators__ as plain callables, but it takes (and needs) the
+        # decorator proxies that model_validator returns, as its documentation shows
+        __validators__={"_build": model_validator(mode="after")(build)},  # type: ignore[dict-item]
         **fields,
     )
 

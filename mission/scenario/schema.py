@@ -79,6 +79,7 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import BeforeValidator, Field, Strict, TypeAdapter, ValidationError
 
+from gcs.hunt.controller import ControlMode
 from gcs.hunt.formation import PLATONIC_SIZES, SHAPES, Formation, resolve_shape
 from gcs.hunt.obstacles import from_payload, signed_distance
 from mission.errors import UserError
@@ -104,7 +105,7 @@ from world_emulator.schema import (
 from world_emulator.world import Bounds, WorldDescription, WorldError
 
 STRATEGIES: tuple[str, ...] = ("pso", "flocking", "sliding_mode")
-CONTROL_MODES: tuple[str, ...] = ("position", "attitude")
+CONTROL_MODES: tuple[ControlMode, ...] = ("position", "attitude")
 MAX_VEHICLES = 255  # MAVLink system ids 1..255
 SCENARIO_DIR = Path(__file__).resolve().parent / "shipped"
 
@@ -152,17 +153,23 @@ class VehiclesSpec:
 
 @dataclass(frozen=True)
 class StrategySpec:
+    """The hunting strategy: its ``name`` and its ``params`` table (read by the strategy)."""
+
     name: str = "pso"
     params: Mapping[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
 class ControlSpec:
-    mode: str = "position"
+    """How the GCS steers the vehicles: ``position`` or ``attitude`` setpoints."""
+
+    mode: ControlMode = "position"
 
 
 @dataclass(frozen=True)
 class LimitsSpec:
+    """Speed (m/s) and acceleration (m/s^2) limits of the hunters; ``dt``: planning step (s)."""
+
     v_max: float = 5.0
     a_max: float = 5.0
     dt: float = 0.2
@@ -308,7 +315,7 @@ _Str = Annotated[str, Strict()]
 _Count = Annotated[int, Strict(), Field(ge=1, le=MAX_VEHICLES)]
 _Seed = Annotated[int, Strict(), Field(ge=0)]
 _Strategy = Annotated[str, BeforeValidator(_choice(STRATEGIES, "strategy"))]
-_Mode = Annotated[str, BeforeValidator(_choice(CONTROL_MODES, "mode"))]
+_Mode = Annotated[ControlMode, BeforeValidator(_choice(CONTROL_MODES, "mode"))]
 _Shape = Annotated[str, BeforeValidator(_choice(SHAPES, "shape"))]
 
 
@@ -500,9 +507,9 @@ def scenario_from_dict(d: Mapping[str, Any], source: str = "<scenario>") -> Scen
     _check_separation(source, np.asarray(homes, dtype=float).reshape(-1, 2), "homes", minimum)
     _check_separation(source, np.asarray(starts, dtype=float).reshape(-1, 3), "starts", minimum)
     for obstacle in world.obstacles:
-        shape = from_payload(obstacle)
+        geometry = from_payload(obstacle)
         for what, pts in (("homes", [(*h, 0.0) for h in homes]), ("starts", starts)):
-            sd = signed_distance(shape, np.asarray(pts, dtype=float))
+            sd = signed_distance(geometry, np.asarray(pts, dtype=float))
             inside = np.flatnonzero(sd < VEHICLE_RADIUS_M)
             if inside.size:
                 raise ScenarioError(
