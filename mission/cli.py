@@ -78,6 +78,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="URL",
         help="with --external: connection per vehicle (default PX4 SITL ports)",
     )
+    run.add_argument(
+        "--on-abort",
+        choices=["hold", "land"],
+        default="hold",
+        help="with --external: what vehicles do after a fault or Ctrl-C (default hold)",
+    )
     run.add_argument("--no-plots", action="store_true")
     run.add_argument("--json", action="store_true", help="print the report as JSON")
 
@@ -106,6 +112,24 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--out", type=Path, default=Path("runs/compare"))
     cmp.add_argument("--no-plots", action="store_true", help="no per-run plots")
 
+    con = sub.add_parser(
+        "console", help="the operator console: see the fleet and the hunt live, command it"
+    )
+    con.add_argument("scenario", help="a scenario file, or a shipped name (see `scenarios`)")
+    con.add_argument("--strategy", help="the strategy of the first hunt (`strategy` changes it)")
+    con.add_argument("--control", choices=["position", "attitude"])
+    con.add_argument("--speed", type=_speed, help="simulation speed factor K")
+    con.add_argument("--seed", type=_seed)
+    con.add_argument("--out", type=Path, help="run folder (default runs/<scenario>-console)")
+    con_mode = con.add_mutually_exclusive_group()
+    con_mode.add_argument("--inprocess", action="store_true",
+                          help="step the vehicle models in this process, paced to the clock")
+    con_mode.add_argument("--external", action="store_true",
+                          help="attach to vehicles that are already running")
+    con.add_argument("--connect", action="append", default=[], metavar="URL",
+                     help="with --external: connection per vehicle (default PX4 SITL ports)")
+    con.add_argument("--no-plots", action="store_true")
+
     sub.add_parser("scenarios", help="list the shipped scenarios")
     sub.add_parser("world", help="the world process (started by `run`)", add_help=False)
     return p
@@ -128,6 +152,8 @@ def main(argv: list[str] | None = None) -> int:
             return _run(args)
         if args.command == "demo":
             return _demo(args)
+        if args.command == "console":
+            return _console(args)
         if args.command == "compare":
             return _compare(args)
     except KeyboardInterrupt:
@@ -179,6 +205,7 @@ def _run(args) -> int:
         plots=not args.no_plots,
         progress=not args.json,
         external_connections=tuple(args.connect),
+        on_abort=args.on_abort,
     )
     report = execute_run(scenario, options)
     if args.json:
@@ -188,6 +215,33 @@ def _run(args) -> int:
     else:
         _summary(report, out)
     return 0 if report["captured"] else 1
+
+
+def _console(args) -> int:
+    from mission.backends.contract import RunMode
+    from mission.console.app import run_console
+    from mission.run import RunOptions, speed_policy
+    from mission.strategies import AVAILABLE
+
+    scenario = _load(args.scenario, args)
+    if scenario.strategy.name not in AVAILABLE:
+        return _fail(f"--strategy: unknown {scenario.strategy.name!r} "
+                     f"(available: {', '.join(AVAILABLE)})")
+    mode: RunMode = "inprocess" if args.inprocess else "external" if args.external else "sitl"
+    scenario, warning = speed_policy(scenario, mode, args.control, insist=args.speed is not None)
+    if warning:
+        print(f"{PROG}: warning: {warning}", file=sys.stderr)
+    if args.connect and mode != "external":
+        return _fail("--connect goes with --external")
+    options = RunOptions(
+        out_dir=args.out or Path("runs") / f"{scenario.name}-console",
+        mode=mode,
+        control=args.control,
+        plots=not args.no_plots,
+        progress=False,
+        external_connections=tuple(args.connect),
+    )
+    return run_console(scenario, options)
 
 
 def _summary(report: dict, out: Path) -> None:

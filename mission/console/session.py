@@ -1,0 +1,411 @@
+"""The operator's session: one backend, the hunt missions the operator starts, and the
+actions of the command line carried out on them (no textual in here, no algorithm either).
+
+Everything flies through the backend contract and :class:`mission.hunt.HuntMission`, as
+``uav-hunt run`` does. The mission loop runs as an asyncio task on the caller's event loop
+(the console's); in-process, the backend is paced against the wall clock and an idle clock
+lets simulation time pass while no mission flies, so that commands take effect as they
+would on real vehicles.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import math
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from gcs.hunt.controller import Command, ControlMode
+from mission.backends.contract import Backend, BackendUnsupported, CommandOutcome
+from mission.console.commands import (
+    Action,
+    ControlAction,
+    DetailAction,
+    MissionAction,
+    ParamAction,
+    StrategyAction,
+    TargetAction,
+    VehicleAction,
+    help_lines,
+    resolve,
+)
+from mission.console.state import ConsoleView, Tracker, build_view
+from mission.errors import MissionError
+from mission.hunt import OFFBOARD_WARMUP_S, HuntMission
+from mission.run import RunOptions, open_backend, truth_summary, write_outputs
+from mission.scenario import Scenario
+from mission.strategies import AVAILABLE as STRATEGIES
+
+log = logging.getLogger(__name__)
+
+IDLE_TICK_S = 0.05  # simulation s per idle-clock step (in-process)
+IDLE_MAX_SPEED = 10.0  # fastest idle time passes (x wall) in-process (CPU-bound near that)
+LAND_TIMEOUT_S = 60.0
+TAKES_OVER = ("hold", "land", "rtl", "kill", "disarm")  # the operator takes the vehicle back
+
+Say = Callable[[str, str], None]  # (text, style)
+
+
+class OperatorBackend:
+    """The backend as the hunt sees it, minus the vehicles the operator took over.
+
+    Delegates everything; :meth:`command` drops setpoints for sysids in ``released``, so a
+    running hunt cannot fight an operator's ``hold`` or ``land`` on one vehicle.
+    """
+
+    def __init__(self, inner: Backend) -> None:
+        self.inner = inner
+        self.released: set[int] = set()
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.inner, name)
+
+    def command(self, commands: Mapping[int, Command]) -> None:
+        self.inner.command({s: c for s, c in commands.items() if s not in self.released})
+
+
+class ConsoleSession:
+    """What the console does, in operator verbs; ``say`` gets every line for the event log."""
+
+    def __init__(self, scenario: Scenario, options: RunOptions, say: Say) -> None:
+        self.scenario = scenario
+        self.options = options
+        self.say = say
+        self.strategy_name = scenario.strategy.name
+        self.control: ControlMode = options.control or scenario.control.mode
+        self.backend: OperatorBackend | None = None
+        self.mission: HuntMission | None = None
+        self.flown: list[HuntMission] = []
+        self.task: asyncio.Task | None = None
+        self.hunt_end: float | None = None
+        self.phase = "idle"
+        self.landing = False
+        self.tracker = Tracker(scenario.sysids)
+        self._clock: asyncio.Task | None = None
+        self.closed = False
+
+    @property
+    def sysids(self) -> tuple[int, ...]:
+        return tuple(self.scenario.sysids)
+
+    @property
+    def strategies(self) -> tuple[str, ...]:
+        return STRATEGIES
+
+    # ---- life cycle -----------------------------------------------------------------------
+    async def open(self, backend: Backend | None = None, pace: float | None = None) -> None:
+        """Open the scenario's backend (or take ``backend``); in-process, pace it at ``pace``
+        (default the scenario's speed factor) and run the idle clock."""
+        inner = backend if backend is not None else await open_backend(self.scenario, self.options)
+        self.backend = OperatorBackend(inner)
+        if self.options.mode == "inprocess" and hasattr(inner, "pace"):
+            inner.pace = pace if pace is not None else self.scenario.speed_factor
+            self._clock = asyncio.create_task(self._idle_clock(), name="console-idle-clock")
+
+    async def _idle_clock(self) -> None:
+        """Simulation time passes while no mission flies (in-process), at the pace, or at
+        most IDLE_MAX_SPEED x wall time when the backend is unpaced (tests)."""
+        assert self.backend is not None
+        loop = asyncio.get_running_loop()
+        pace = getattr(self.backend.inner, "pace", None) or IDLE_MAX_SPEED
+        speed = min(pace, IDLE_MAX_SPEED)
+        while True:
+            if self.busy:
+                await asyncio.sleep(0.02)
+                continue
+            w0 = loop.time()
+            await self.backend.advance(IDLE_TICK_S)
+            await asyncio.sleep(max(IDLE_TICK_S / speed - (loop.time() - w0), 0.0))
+
+    @property
+    def busy(self) -> bool:
+        """A mission task drives the clock now."""
+        return self.task is not None and not self.task.done()
+
+    def any_in_air(self) -> bool:
+        if self.backend is None:
+            return False
+        return any(st.in_air or st.armed for st in self.backend.vehicle_status().values())
+
+    async def shutdown(self, land: bool) -> dict | None:
+        """Stop the mission, land the airborne vehicles if asked, close the backend and write
+        the run folder if a hunt was flown; the report (or None)."""
+        if self.closed:
+            return None
+        await self._stop_mission()
+        report = None
+        backend = self.backend
+        try:
+            if backend is not None and land and self.any_in_air():
+                self.say("landing every vehicle before quitting", "yellow")
+                armed = [s for s, st in backend.vehicle_status().items() if st.armed]
+                try:
+                    await asyncio.wait_for(backend.land_all(armed), LAND_TIMEOUT_S)
+                except (MissionError, TimeoutError) as e:
+                    self.say(f"land all: {e}", "red")
+            truth = truth_summary(backend) if backend is not None else {}
+        finally:
+            if self._clock is not None:
+                self._clock.cancel()
+                with contextlib.suppress(asyncio.CancelledError, Exception):
+                    await self._clock
+            if backend is not None:
+                await backend.close()
+            self.closed = True
+        flown = [m for m in self.flown if m.hunt_start is not None]
+        if flown:
+            m = flown[-1]
+            report = write_outputs(m.scenario, m.result(), truth, self.options, m.control)
+            self.say(f"report, trajectories and plots in {self.options.out_dir}/", "green")
+        return report
+
+    # ---- what the console shows ---------------------------------------------------------------
+    def view(self) -> ConsoleView:
+        assert self.backend is not None
+        self._update_phase()
+        b = self.scenario.arena.bounds
+        return build_view(
+            self.backend,
+            self.tracker,
+            phase=self.phase,
+            strategy_name=self.strategy_name,
+            control=self.control,
+            mission=self.mission,
+            hunt_end=self.hunt_end,
+            flying=self.busy,
+            bounds=(tuple(b.lower), tuple(b.upper)),
+            capture_radius=self.scenario.capture.radius,
+        )
+
+    def events(self) -> list[tuple[str, str]]:
+        """Vehicle events since the last call, as log lines (text, style)."""
+        assert self.backend is not None
+        out = []
+        for e in self.backend.take_events():
+            style = ""
+            if e.kind == "link_lost" or "CRITICAL" in e.text or "EMERGENCY" in e.text:
+                style = "red"
+            elif e.kind == "link_back" or "WARNING" in e.text:
+                style = "yellow"
+            out.append((f"{e.t:7.2f}  v{e.sysid}  {e.text}", style))
+        return out
+
+    def _set_phase(self, phase: str) -> None:
+        if phase != self.phase:
+            t = self.backend.now() if self.backend is not None else 0.0
+            self.say(f"{t:7.2f}  phase {self.phase} -> {phase}", "bold cyan")
+            self.phase = phase
+
+    def _update_phase(self) -> None:
+        assert self.backend is not None
+        if self.busy and self.mission is not None:
+            self._set_phase(self.mission.phase)
+        elif self.landing:
+            status = self.backend.vehicle_status().values()
+            if not any(st.armed for st in status):
+                self.landing = False
+                self._set_phase("landed")
+            else:
+                self._set_phase("landing")
+
+    # ---- the operator's actions ---------------------------------------------------------------
+    async def run(self, action: Action, selected: int | None) -> None:
+        """Carry out one parsed action; every result goes to ``say``. Never raises for a
+        refusal (a refused command is a line in the log)."""
+        if isinstance(action, VehicleAction):
+            await self._vehicles(action, selected)
+        elif isinstance(action, MissionAction):
+            if action.command == "start":
+                self._start()
+            elif action.command == "hunt":
+                self._hunt()
+            elif action.command == "help":
+                for line in help_lines():
+                    self.say(line, "")
+        elif isinstance(action, StrategyAction):
+            self.strategy_name = action.name
+            later = " (the running hunt keeps its own)" if self.busy else ""
+            self.say(f"strategy {action.name} for the next hunt{later}", "green")
+        elif isinstance(action, ControlAction):
+            self.control = action.mode
+            later = " (the running hunt keeps its own)" if self.busy else ""
+            self.say(f"control {action.mode} for the next hunt{later}", "green")
+        elif isinstance(action, TargetAction):
+            self._move_target(action.position)
+        elif isinstance(action, ParamAction):
+            await self.param(action, selected)
+        elif isinstance(action, DetailAction):
+            pass  # the app opens the view
+
+    def _refuse(self, text: str) -> None:
+        self.say(text, "red")
+
+    async def _vehicles(self, action: VehicleAction, selected: int | None) -> None:
+        assert self.backend is not None
+        sysids = resolve(action.targets, selected, self.sysids)
+        if not sysids:
+            self._refuse(f"{action.command}: no vehicle selected (give ids or `all`)")
+            return
+        if action.command in TAKES_OVER and self.busy:
+            self.backend.released.update(sysids)
+            if set(self.sysids) <= self.backend.released:
+                await self._stop_mission()
+                self.say(f"{action.command}: the hunt stops; the operator has every vehicle",
+                         "yellow")
+        if action.command == "land" and set(sysids) == set(self.sysids):
+            self.landing = True
+        outcomes = await asyncio.gather(
+            *(self.backend.vehicle_command(s, action.command, action.altitude)  # type: ignore[arg-type]
+              for s in sysids),
+            return_exceptions=True,
+        )
+        for s, o in zip(sysids, outcomes, strict=True):
+            if isinstance(o, CommandOutcome):
+                self.say(f"{self.backend.now():7.2f}  {o}", "green" if o.accepted else "red")
+            elif isinstance(o, BaseException):
+                self._refuse(f"vehicle {s}: {action.command} failed: {o}")
+
+    def _new_mission(self) -> HuntMission:
+        assert self.backend is not None
+        scenario = self.scenario.with_overrides(strategy=self.strategy_name)
+        self.backend.released.clear()
+        self.mission = HuntMission(scenario, self.backend, control=self.control)  # type: ignore[arg-type]
+        self.flown.append(self.mission)
+        self.hunt_end = None
+        self.landing = False
+        return self.mission
+
+    def _start(self) -> None:
+        assert self.backend is not None
+        if self.busy:
+            self._refuse("start: a mission is flying (hold or land first)")
+            return
+        flying = [s for s, st in self.backend.vehicle_status().items() if st.in_air]
+        if flying:
+            self._refuse(f"start: vehicles {', '.join(map(str, flying))} are in the air "
+                         "(use `hunt`, or land first)")
+            return
+        m = self._new_mission()
+        self.say(f"start: take off, fly to the starts, hunt ({self.strategy_name}, "
+                 f"{self.control})", "green")
+
+        async def fly() -> None:
+            await m.takeoff()
+            await m.fly_to_starts()
+            await self._hunt_and_hold(m)
+
+        self.task = asyncio.create_task(self._guard(fly(), "start"), name="console-mission")
+
+    def _hunt(self) -> None:
+        assert self.backend is not None
+        if self.busy:
+            self._refuse("hunt: a mission is flying (hold or land first)")
+            return
+        grounded = [s for s, st in self.backend.vehicle_status().items() if not st.in_air]
+        if grounded:
+            self._refuse(f"hunt: vehicles {', '.join(map(str, grounded))} are not in the air "
+                         "(use `start`)")
+            return
+        m = self._new_mission()
+        self.say(f"hunt: from where they are ({self.strategy_name}, {self.control})", "green")
+
+        async def offboard_soon() -> None:
+            t0 = self.backend.now()  # type: ignore[union-attr]
+            while self.backend.now() - t0 < OFFBOARD_WARMUP_S:  # type: ignore[union-attr]
+                await asyncio.sleep(0.02)
+            await self.backend.start_offboard_all()  # type: ignore[union-attr]
+
+        async def fly() -> None:
+            switch = asyncio.create_task(offboard_soon())
+            try:
+                await self._hunt_and_hold(m)
+            finally:
+                switch.cancel()
+
+        self.task = asyncio.create_task(self._guard(fly(), "hunt"), name="console-mission")
+
+    async def _hunt_and_hold(self, m: HuntMission) -> None:
+        assert self.backend is not None
+        captured = await m.hunt()
+        self.hunt_end = self.backend.now()
+        if captured:
+            self.say(f"{self.hunt_end:7.2f}  captured in {m.result().capture_time_s:.2f} s",
+                     "bold green")
+        else:
+            self.say(f"{self.hunt_end:7.2f}  not captured within "
+                     f"{m.scenario.time_limit_s:.0f} s", "yellow")
+        self.phase = m.phase
+        await self._hold_all("the hunt is over")
+
+    async def _hold_all(self, why: str) -> None:
+        assert self.backend is not None
+        airborne = [s for s, st in self.backend.vehicle_status().items() if st.in_air]
+        if not airborne:
+            return
+        self.say(f"{why}: every airborne vehicle holds (`land all` to land)", "")
+        outcomes = await asyncio.gather(
+            *(self.backend.vehicle_command(s, "hold") for s in airborne)
+        )
+        for o in outcomes:
+            self.say(f"{self.backend.now():7.2f}  {o}", "green" if o.accepted else "red")
+
+    async def _guard(self, flight, what: str) -> None:
+        try:
+            await flight
+        except asyncio.CancelledError:
+            raise
+        except MissionError as e:
+            self._refuse(f"{what}: {e}")
+            with contextlib.suppress(Exception):
+                await self._hold_all(f"{what} failed")
+        except Exception as e:  # a fault degrades the mission, never the console
+            log.exception("%s failed", what)
+            self._refuse(f"{what}: {type(e).__name__}: {e}")
+
+    async def _stop_mission(self) -> None:
+        if self.task is None or self.task.done():
+            return
+        self.task.cancel()
+        with contextlib.suppress(asyncio.CancelledError, Exception):
+            await self.task
+        m = self.mission
+        if m is not None and m.hunt_start is not None and self.backend is not None:
+            self.hunt_end = self.backend.now()
+            if m.recording.hunt_end_t is None or m.phase in ("hunt", "captured"):
+                m.recording.mark_hunt_end(self.hunt_end)
+
+    def _move_target(self, position: tuple[float, float, float]) -> None:
+        assert self.backend is not None
+        try:
+            self.backend.move_target(position)
+        except (BackendUnsupported, ValueError) as e:
+            self._refuse(f"target: refused: {e}")
+            return
+        p = ", ".join(f"{c:g}" for c in position)
+        self.say(f"{self.backend.now():7.2f}  target moved to ({p})", "green")
+
+    async def param(self, action: ParamAction, selected: int | None) -> float | None:
+        """Read (or set and read back) a parameter; the value, logged, or None if refused."""
+        assert self.backend is not None
+        sysid = action.sysid if action.sysid is not None else selected
+        if sysid is None:
+            self._refuse("param: no vehicle selected (give an id)")
+            return None
+        try:
+            if action.value is None:
+                value = await self.backend.get_param(sysid, action.name)
+                self.say(f"vehicle {sysid}: {action.name} = {value:g}", "green")
+            else:
+                value = await self.backend.set_param(sysid, action.name, action.value)
+                ok = math.isclose(value, action.value, rel_tol=1e-6, abs_tol=1e-9)
+                self.say(f"vehicle {sysid}: {action.name} set {action.value:g}, read back "
+                         f"{value:g}", "green" if ok else "yellow")
+        except KeyError:
+            self._refuse(f"vehicle {sysid}: param {action.name}: no such parameter")
+            return None
+        except Exception as e:  # a link or a vehicle said no: one line, never a traceback
+            self._refuse(f"vehicle {sysid}: param {action.name}: {e or type(e).__name__}")
+            return None
+        return value
