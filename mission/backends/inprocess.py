@@ -13,6 +13,8 @@ between, and it applies the same formulas, :mod:`protocol.frames`'.
 
 from __future__ import annotations
 
+import asyncio
+import dataclasses
 import logging
 import math
 from collections.abc import Mapping, Sequence
@@ -50,7 +52,7 @@ from vehicle_emulator.params import ParamStore
 from vehicle_emulator.vehicle import VehicleModel
 from vehicle_emulator.world_coupling import WorldCoupling
 from vehicle_emulator.world_link import WorldView
-from world_emulator.world import TargetState, WorldDescription
+from world_emulator.world import StaticTarget, TargetState, WorldDescription
 
 log = logging.getLogger(__name__)
 
@@ -131,6 +133,11 @@ class InProcessBackend:
         self._events: list[BackendEvent] = []
         self._last_said: dict[int, str] = {}
         self.world.tick(0.0)
+        # Wall-clock pacing, for a face that people watch (the console): None steps as fast
+        # as the CPU allows without ever yielding (batch runs); K paces simulation time at
+        # K x wall time and yields to the event loop every world tick; math.inf yields only.
+        self.pace: float | None = None
+        self._pace_anchor: tuple[float, float] | None = None  # (wall, simulation) s
 
     # ---- time ---------------------------------------------------------------------------
     def now(self) -> float:
@@ -139,6 +146,26 @@ class InProcessBackend:
     async def advance(self, dt: float) -> None:
         for _ in range(max(1, int(round(dt / STEP_S)))):
             self._step()
+        await self._paced()
+
+    async def _paced(self) -> None:
+        """With ``pace`` set: wait until the wall clock has caught up, yielding to the loop."""
+        if self.pace is None:
+            return
+        loop = asyncio.get_running_loop()
+        wall = loop.time()
+        if math.isinf(self.pace):  # unpaced: let the loop run every 20 ms of wall time
+            if self._pace_anchor is None or wall - self._pace_anchor[0] >= 0.02:
+                self._pace_anchor = (wall, self._t)
+                await asyncio.sleep(0)
+            return
+        if self._pace_anchor is None:
+            self._pace_anchor = (wall, self._t)
+        w0, t0 = self._pace_anchor
+        delay = w0 + (self._t - t0) / self.pace - wall
+        if delay < -0.5:  # fell behind (a long plan): do not race to catch up
+            self._pace_anchor, delay = (wall, self._t), 0.0
+        await asyncio.sleep(max(delay, 0.0))
 
     def _step(self) -> None:
         for sysid, v in self.vehicles.items():
@@ -303,14 +330,26 @@ class InProcessBackend:
         return float(self.vehicles[sysid].set_param(name, value))
 
     def move_target(self, position: Sequence[float]) -> None:
-        raise BackendUnsupported("moving the target in-process is not supported yet")
+        """A static target jumps to ``position`` (ENU); other motions cannot be moved."""
+        if not isinstance(self.world.world.target, StaticTarget):
+            raise BackendUnsupported("only a static target can be moved")
+        p = tuple(float(c) for c in position)
+        if len(p) != 3 or not all(math.isfinite(c) for c in p):
+            raise ValueError(f"target position must be three finite numbers, got {position!r}")
+        self.world.world = dataclasses.replace(self.world.world, target=StaticTarget(p))
+        self.world.target = TargetState(self._t, p)
 
     async def _until(self, done, timeout: float, what: str) -> None:
         end = self._t + timeout
+        ticks = 0
         while not done():
             if self._t >= end:
                 raise VehicleFault(None, f"{what} not done within {timeout:.0f} s")
             self._step()
+            ticks += 1
+            if self.pace is not None and ticks * STEP_S >= WORLD_TICK_S - 1e-9:
+                ticks = 0
+                await self._paced()
 
     async def close(self) -> None:
         pass
