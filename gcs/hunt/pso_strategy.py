@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -39,10 +40,15 @@ from gcs.hunt.allocation import CostName, reassign
 from gcs.hunt.avoidance import AvoidanceParams, avoidance_accel
 from gcs.hunt.formation import Formation
 from gcs.hunt.obstacle_guard import GuardParams, guard_setpoints
-from gcs.hunt.obstacles import Obstacle
+from gcs.hunt.obstacles import Box, Cylinder, Obstacle, inflated, penetration
 from gcs.hunt.pso import PlannedPath, PSOParams, plan_paths
 from gcs.hunt.strategy import HunterState, Setpoint, TargetState
-from gcs.hunt.trajectory import Trajectory, TrajectoryLimits, time_parameterise
+from gcs.hunt.trajectory import (
+    Trajectory,
+    TrajectoryLimits,
+    rest_to_rest_time,
+    time_parameterise,
+)
 
 log = logging.getLogger(__name__)
 
@@ -73,7 +79,11 @@ class PSOStrategyConfig:
 
 @dataclass(frozen=True, eq=False)
 class HuntPlan:
-    """The current plan (for display / publishing): what was decided at ``time``."""
+    """The current plan (for display / publishing): what was decided at ``time``.
+
+    Each hunter's trajectory starts at its own ``starts[i]`` (absolute time): a replan that
+    keeps a hunter's trajectory keeps its start; the newest plan's are ``time``.
+    """
 
     time: float
     target: np.ndarray  # target position at plan time
@@ -85,9 +95,64 @@ class HuntPlan:
     paths: tuple[PlannedPath, ...]
     trajectories: tuple[Trajectory, ...]
     iterations: int
+    starts: np.ndarray | None = None  # (N,) start time of each trajectory (None: all ``time``)
+    fresh: np.ndarray | None = None  # (N,) bool: planned at ``time`` (others kept)
+    target_velocity: np.ndarray | None = None  # the velocity the intercepts assumed
 
     def vertex_offset(self, i: int) -> np.ndarray:
         return self.offsets[self.assignment[i]]
+
+    def start(self, i: int) -> float:
+        return self.time if self.starts is None else float(self.starts[i])
+
+
+# ---------------------------------------------------------------------------------------------
+# moving obstacles: shape, centre, prediction
+
+OBSTACLE_VELOCITY_WINDOW_S = 0.5  # centre differences over about this long estimate velocity
+MOVING_SPEED = 0.02  # m/s: slower obstacles count as static
+CHECK_STEP_S = 0.1  # the space-time feasibility check samples the trajectory this often
+CHECK_HOLD_S = 1.0  # ... and the vertex this long after arrival
+SWEEP_MAX_S = 6.0  # the swept volumes look at most this far ahead
+
+
+def _centre3(o: Obstacle) -> np.ndarray:
+    c = np.asarray(o.center, dtype=float)
+    return np.array([c[0], c[1], 0.0]) if isinstance(o, Cylinder) else c
+
+
+def _shape(o: Obstacle) -> Obstacle:
+    """The obstacle moved to the origin: equal for two pictures of one moving obstacle."""
+    zero = (0.0, 0.0) if isinstance(o, Cylinder) else (0.0, 0.0, 0.0)
+    return dataclasses.replace(o, center=zero)
+
+
+def _moved(o: Obstacle, d: np.ndarray) -> Obstacle:
+    c = np.asarray(o.center, dtype=float) + np.asarray(d, dtype=float)[: len(o.center)]
+    return dataclasses.replace(o, center=tuple(float(x) for x in c))
+
+
+def _size(o: Obstacle) -> float:
+    if isinstance(o, Box):
+        return float(min(o.half_sizes))
+    return float(o.radius)
+
+
+def swept(
+    obstacles: Sequence[Obstacle], velocities: np.ndarray, horizon: float, inflation: float
+) -> tuple[Obstacle, ...]:
+    """Each moving obstacle's swept volume over ``[0, horizon]`` s at constant velocity, as
+    copies spaced at most half its inflated size apart; static ones as they are."""
+    out: list[Obstacle] = []
+    for o, v in zip(obstacles, velocities, strict=True):
+        speed = float(np.linalg.norm(v))
+        if speed < MOVING_SPEED or horizon <= 0.0:
+            out.append(o)
+            continue
+        step = 0.5 * (_size(o) + inflation) / speed
+        m = int(math.ceil(horizon / step)) + 1
+        out.extend(_moved(o, v * tk) for tk in np.linspace(0.0, horizon, m))
+    return tuple(out)
 
 
 class PSOStrategy:
@@ -102,10 +167,18 @@ class PSOStrategy:
         self._rng = np.random.default_rng(self.seed)
         self._plan: HuntPlan | None = None
         self.replans = 0
+        self._obs_shapes: tuple[Obstacle, ...] | None = None
+        self._obs_history: list[tuple[float, np.ndarray]] = []
+        self._obs_velocity = np.zeros((0, 3))
 
     @property
     def plan(self) -> HuntPlan | None:
         return self._plan
+
+    @property
+    def obstacle_velocities(self) -> np.ndarray:
+        """(K, 3) the estimated velocity of each obstacle of the last picture (m/s)."""
+        return self._obs_velocity
 
     def start_plan_later(self, delay: float) -> None:
         """The current plan's trajectories start ``delay`` s later than planned.
@@ -113,15 +186,69 @@ class PSOStrategy:
         A replan takes real time while the vehicles fly on; a caller that measures it
         (simulation time) starts the trajectories when the plan was ready instead of
         when it was asked for, so the first setpoints do not run ahead of the hunters.
+        Only the trajectories the newest plan made move; kept ones keep their start.
         """
-        if self._plan is not None and delay > 0.0:
-            self._plan = dataclasses.replace(self._plan, time=self._plan.time + delay)
+        plan = self._plan
+        if plan is None or delay <= 0.0:
+            return
+        starts = plan.starts
+        if starts is not None:
+            fresh = plan.fresh if plan.fresh is not None else np.ones(starts.size, bool)
+            starts = np.where(fresh, starts + delay, starts)
+        self._plan = dataclasses.replace(plan, time=plan.time + delay, starts=starts)
 
     def vertex_offsets(self) -> dict[int, np.ndarray]:
         plan = self._plan
         if plan is None:
             return {}
         return {s: plan.vertex_offset(i) for i, s in enumerate(plan.sysids)}
+
+    # -- the picture's obstacles ------------------------------------------------------------
+
+    def _observe_obstacles(self, t: float, obstacles: tuple[Obstacle, ...]) -> None:
+        """Velocity of each obstacle from its centre over the last ~0.5 s (same shapes in
+        the same order; any other change restarts the estimate at zero)."""
+        shapes = tuple(_shape(o) for o in obstacles)
+        centres = np.array([_centre3(o) for o in obstacles]).reshape(-1, 3)
+        if shapes != self._obs_shapes:
+            self._obs_shapes = shapes
+            self._obs_history = [(t, centres)]
+            self._obs_velocity = np.zeros_like(centres)
+            return
+        hist = self._obs_history
+        if t > hist[-1][0]:
+            hist.append((t, centres))
+        while len(hist) > 2 and hist[1][0] <= t - OBSTACLE_VELOCITY_WINDOW_S:
+            hist.pop(0)
+        t0, c0 = hist[0]
+        if t - t0 > 1e-6:
+            self._obs_velocity = (centres - c0) / (t - t0)
+
+    def _moving(self) -> bool:
+        v = self._obs_velocity
+        return bool(v.size) and bool(np.any(np.linalg.norm(v, axis=1) >= MOVING_SPEED))
+
+    def _blocked(
+        self, traj: Trajectory, tau: float, goal_hold: np.ndarray, obstacles: tuple[Obstacle, ...]
+    ) -> bool:
+        """Whether the rest of ``traj`` (from ``tau``) and then ``CHECK_HOLD_S`` at
+        ``goal_hold`` meet an obstacle moving at its estimated velocity (space-time), with
+        the planner's vehicle radius and half its margin."""
+        if not obstacles:
+            return False
+        cfg = self.config
+        rest = max(traj.duration - tau, 0.0)
+        dts = np.arange(0.0, rest + CHECK_HOLD_S + 1e-9, CHECK_STEP_S)
+        pts = traj.sample(tau + dts)[0] if rest > 0.0 else np.repeat(goal_hold[None], dts.size, 0)
+        pts = np.where((dts >= rest)[:, None], goal_hold[None], pts)
+        grow = cfg.pso.vehicle_radius + 0.5 * cfg.pso.safety_margin
+        for o, v in zip(obstacles, self._obs_velocity, strict=True):
+            rel = pts - dts[:, None] * v[None, :]  # the obstacle stays, the points move back
+            if np.any(penetration(inflated(o, grow), rel) > 0.0):
+                return True
+        return False
+
+    # -- when to plan -----------------------------------------------------------------------
 
     def _needs_replan(
         self,
@@ -130,21 +257,122 @@ class PSOStrategy:
         target: TargetState,
         obstacles: tuple[Obstacle, ...],
     ) -> bool:
+        """A full re-plan (re-assignment; feasible trajectories are kept): no plan, other
+        hunters, other obstacle shapes, or the replan period elapsed."""
         plan = self._plan
         if plan is None or plan.sysids != sysids:
             return True
         if t - plan.time < self.config.replan_interval:
             return False
-        if plan.obstacles != obstacles:
+        if tuple(_shape(o) for o in plan.obstacles) != tuple(_shape(o) for o in obstacles):
             return True
         period = self.config.replan_period
-        if period is not None and t - plan.time >= period:
-            return True
-        moved = float(np.linalg.norm(target.position - plan.target))
-        if moved > self.config.replan_distance:
-            en_route = any(t - plan.time < tr.duration for tr in plan.trajectories)
-            return en_route
-        return False
+        return period is not None and t - plan.time >= period
+
+    def _predicted_vertex(self, i: int, t: float, target: TargetState) -> np.ndarray:
+        """Where hunter i's vertex will be when its trajectory ends (constant velocity)."""
+        plan = self._plan
+        assert plan is not None
+        traj = plan.trajectories[i]
+        remaining = max(plan.start(i) + traj.duration - t, 0.0)
+        return target.position + target.velocity * remaining + plan.vertex_offset(i)
+
+    def _stale(self, t: float, hunters: Sequence[HunterState], target: TargetState,
+               obstacles: tuple[Obstacle, ...]) -> np.ndarray:
+        """(N,) hunters whose trajectory must be re-planned: on the way, and the vertex's
+        predicted position at arrival moved more than ``replan_distance`` from the
+        trajectory's end, or the rest of it meets a moving obstacle."""
+        plan = self._plan
+        assert plan is not None
+        n = len(hunters)
+        out = np.zeros(n, dtype=bool)
+        if t - plan.time < self.config.replan_interval:
+            return out
+        check = bool(obstacles) and (self._moving() or plan.obstacles != obstacles)
+        for i in range(n):
+            traj = plan.trajectories[i]
+            tau = t - plan.start(i)
+            if tau >= traj.duration and not check:
+                continue  # arrived: tracks the live vertex
+            predicted = self._predicted_vertex(i, t, target)
+            if tau < traj.duration and (
+                float(np.linalg.norm(predicted - traj.end)) > self.config.replan_distance
+            ):
+                out[i] = True
+            elif check:
+                live = target.position + plan.vertex_offset(i)
+                out[i] = self._blocked(traj, tau, traj.end if tau < traj.duration else live,
+                                       obstacles)
+        return out
+
+    # -- planning ---------------------------------------------------------------------------
+
+    def _plan_some(
+        self,
+        which: np.ndarray,
+        pos: np.ndarray,
+        vel: np.ndarray,
+        vertices: np.ndarray,
+        target: TargetState,
+        obstacles: tuple[Obstacle, ...],
+    ) -> tuple[dict[int, PlannedPath], dict[int, Trajectory], int]:
+        """PSO paths and trajectories for the hunters ``which`` (indices) to intercept their
+        vertices (``vertices``: at the plan time; they move with the target's velocity)."""
+        cfg = self.config
+        lim = cfg.limits
+        vt = target.velocity
+        idx = [int(i) for i in which]
+        if not idx:
+            return {}, {}, 0
+        # intercept: the vertex where it will be when the hunter arrives (constant target
+        # velocity); the arrival time from the straight-line rest-to-rest time, refined
+        eta = np.array([rest_to_rest_time(float(np.linalg.norm(vertices[i] - pos[i])), lim)
+                        for i in idx])
+        for _ in range(3):
+            goals = vertices[idx] + vt[None, :] * eta[:, None]
+            eta = np.array([rest_to_rest_time(float(np.linalg.norm(g - pos[i])), lim)
+                            for g, i in zip(goals, idx, strict=True)])
+        goals = vertices[idx] + vt[None, :] * eta[:, None]
+        arena = None
+        if cfg.arena is not None:
+            arena = (np.asarray(cfg.arena[0], float), np.asarray(cfg.arena[1], float))
+        plan_obs: tuple[Obstacle, ...] = obstacles
+        if self._moving():
+            grow = cfg.pso.vehicle_radius + cfg.pso.safety_margin
+            horizon = min(1.5 * float(eta.max()) + 0.5, SWEEP_MAX_S)
+            plan_obs = swept(obstacles, self._obs_velocity, horizon, grow)
+        result = plan_paths(pos[idx], goals, plan_obs, self._rng, cfg.pso, arena)
+        paths = list(result.paths)
+        if plan_obs is not obstacles and not all(p.feasible for p in paths):
+            # the swept volume closes the way (e.g. the obstacle comes at the hunter): plan
+            # around where the obstacles are; the space-time check re-plans if that fails
+            plain = plan_paths(pos[idx], goals, obstacles, self._rng, cfg.pso, arena)
+            paths = [p if p.feasible else q for p, q in zip(paths, plain.paths, strict=True)]
+        trajs: dict[int, Trajectory] = {}
+        out_paths: dict[int, PlannedPath] = {}
+        for k, i in enumerate(idx):
+            pts = np.asarray(paths[k].points, dtype=float)
+            traj = self._parameterise(pts, vel[i])
+            # the flight takes traj.duration, not the estimate: move the path's end (blended
+            # along its length) to where the vertex will be then
+            shift = vt * (traj.duration - eta[k])
+            path = paths[k]
+            if float(np.linalg.norm(shift)) > 1e-3:
+                seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+                frac = np.concatenate([[0.0], np.cumsum(seg)]) / max(float(seg.sum()), 1e-9)
+                pts = pts + frac[:, None] * shift[None, :]
+                traj = self._parameterise(pts, vel[i])
+                length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+                path = dataclasses.replace(path, points=pts, length=length)
+            trajs[i] = traj
+            out_paths[i] = path
+        return out_paths, trajs, result.iterations
+
+    def _parameterise(self, pts: np.ndarray, vel: np.ndarray) -> Trajectory:
+        tangent = pts[min(1, len(pts) - 1)] - pts[0]
+        norm = float(np.linalg.norm(tangent))
+        v0 = max(float(vel @ tangent) / norm, 0.0) if norm > 1e-9 else 0.0
+        return time_parameterise(pts, self.config.limits, v_start=v0)
 
     def _replan(
         self,
@@ -152,7 +380,13 @@ class PSOStrategy:
         hunters: Sequence[HunterState],
         target: TargetState,
         obstacles: tuple[Obstacle, ...],
+        only: np.ndarray | None = None,
     ) -> HuntPlan:
+        """A new plan. ``only`` (N,) bool: re-plan just these hunters' trajectories, keep the
+        assignment and the others'. Otherwise re-assign; a hunter that keeps its vertex
+        keeps its trajectory while that still ends at its predicted vertex (within
+        ``replan_distance``) and meets no obstacle, and one within ``lock_radius`` of its
+        vertex gets none (it tracks the live vertex)."""
         cfg = self.config
         n = len(hunters)
         sysids = tuple(h.sysid for h in hunters)
@@ -160,52 +394,73 @@ class PSOStrategy:
         vel = np.array([h.velocity for h in hunters])
         offsets = cfg.formation.offsets(n)
         vertices = target.position[None, :] + offsets
-        current = None
-        if self._plan is not None and self._plan.sysids == sysids:
-            current = self._plan.assignment
-        decision = reassign(
-            current,
-            pos,
-            vertices,
-            target.position,
-            cfg.assignment_cost,
-            cfg.switch_margin_rel,
-            cfg.switch_margin_abs,
-            cfg.lock_radius,
-        )
-        goals = vertices[decision.assignment]
-        arena = None
-        if cfg.arena is not None:
-            arena = (np.asarray(cfg.arena[0], float), np.asarray(cfg.arena[1], float))
-        result = plan_paths(pos, goals, obstacles, self._rng, cfg.pso, arena)
-        # hunters kept on their vertex and already within the lock radius keep
-        # tracking the live vertex: no new trajectory (avoids a one-step lag)
-        kept = (
+        old = self._plan if self._plan is not None and self._plan.sysids == sysids else None
+        current = None if old is None else old.assignment
+        if only is not None and old is not None:
+            assignment, switched = old.assignment, False
+            keep = ~only
+        else:
+            decision = reassign(
+                current,
+                pos,
+                vertices,
+                target.position,
+                cfg.assignment_cost,
+                cfg.switch_margin_rel,
+                cfg.switch_margin_abs,
+                cfg.lock_radius,
+            )
+            assignment, switched = decision.assignment, decision.switched
+            keep = np.zeros(n, dtype=bool)
+            if old is not None:
+                same = assignment == old.assignment
+                for i in np.flatnonzero(same):
+                    traj = old.trajectories[i]
+                    tau = t - old.start(i)
+                    if tau >= traj.duration:
+                        continue  # arrived: decided below (lock radius)
+                    predicted = self._predicted_vertex(i, t, target)
+                    keep[i] = float(np.linalg.norm(predicted - traj.end)) <= (
+                        cfg.replan_distance
+                    ) and not self._blocked(traj, tau, traj.end, obstacles)
+        goals = vertices[assignment]
+        locked = (
             np.zeros(n, dtype=bool)
             if current is None
-            else (
-                (decision.assignment == current)
-                & (np.linalg.norm(pos - goals, axis=1) <= cfg.lock_radius)
-            )
+            else (assignment == current) & (np.linalg.norm(pos - goals, axis=1) <= cfg.lock_radius)
         )
-        trajectories = []
-        for i, path in enumerate(result.paths):
-            if kept[i]:
+        if old is not None:
+            # an arrived hunter near its vertex keeps tracking it (no one-step lag)
+            locked &= np.array([t - old.start(i) >= old.trajectories[i].duration or not keep[i]
+                                for i in range(n)])
+        keep &= ~locked
+        todo = np.flatnonzero(~keep & ~locked)
+        paths, trajs, iterations = self._plan_some(todo, pos, vel, goals, target, obstacles)
+        starts = np.full(n, float(t))
+        all_paths: list[PlannedPath] = []
+        trajectories: list[Trajectory] = []
+        for i in range(n):
+            if keep[i] and old is not None:
+                trajectories.append(old.trajectories[i])
+                all_paths.append(old.paths[i])
+                starts[i] = old.start(i)
+            elif locked[i]:
                 trajectories.append(time_parameterise(goals[i][None], cfg.limits))
-                continue
-            pts = path.points
-            tangent = pts[min(1, len(pts) - 1)] - pts[0]
-            norm = float(np.linalg.norm(tangent))
-            v0 = max(float(vel[i] @ tangent) / norm, 0.0) if norm > 1e-9 else 0.0
-            trajectories.append(time_parameterise(pts, cfg.limits, v_start=v0))
+                all_paths.append(
+                    old.paths[i] if old is not None
+                    else PlannedPath(goals[i][None], np.zeros((0, 3)), 0.0, 0.0)
+                )
+            else:
+                trajectories.append(trajs[i])
+                all_paths.append(paths[i])
         self.replans += 1
         log.info(
-            "replan %d at t=%.2f: %d obstacle(s), lengths %s m, infeasible %s",
+            "replan %d at t=%.2f: %d obstacle(s), hunters %s re-planned, lengths %s m",
             self.replans,
             t,
             len(obstacles),
-            [round(p.length, 2) for p in result.paths],
-            [s for s, p in zip(sysids, result.paths, strict=True) if not p.feasible],
+            [sysids[i] for i in todo],
+            [round(paths[int(i)].length, 2) for i in todo],
         )
         return HuntPlan(
             time=float(t),
@@ -213,11 +468,14 @@ class PSOStrategy:
             sysids=sysids,
             obstacles=obstacles,
             offsets=offsets,
-            assignment=decision.assignment,
-            switched=decision.switched,
-            paths=result.paths,
+            assignment=assignment,
+            switched=switched,
+            paths=tuple(all_paths),
             trajectories=tuple(trajectories),
-            iterations=result.iterations,
+            iterations=iterations,
+            starts=starts,
+            fresh=~keep,
+            target_velocity=target.velocity.copy(),
         )
 
     def step(
@@ -232,16 +490,21 @@ class PSOStrategy:
         cfg = self.config
         obstacles = tuple(obstacles)
         sysids = tuple(h.sysid for h in hunters)
+        self._observe_obstacles(t, obstacles)
         if self._needs_replan(t, sysids, target, obstacles):
             self._plan = self._replan(t, hunters, target, obstacles)
+        else:
+            stale = self._stale(t, hunters, target, obstacles)
+            if stale.any():
+                self._plan = self._replan(t, hunters, target, obstacles, only=stale)
         plan = self._plan
         assert plan is not None
-        tau = t - plan.time
         n = len(hunters)
         pos_sp = np.empty((n, 3))
         vel_sp = np.empty((n, 3))
         acc_sp = np.empty((n, 3))
         for i, traj in enumerate(plan.trajectories):
+            tau = t - plan.start(i)
             if tau < traj.duration:
                 pos_sp[i], vel_sp[i], acc_sp[i] = traj.sample(tau)
             else:  # arrived: track the live vertex

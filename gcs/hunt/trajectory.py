@@ -212,3 +212,13 @@ def time_parameterise(
     times = np.concatenate([[0.0], np.cumsum(dt)])
     return Trajectory(times=times, arc=arc, speed=speed, tangential=tangential, curve=curve,
                       start=curve(0.0), end=pts[-1].copy())
+
+
+def rest_to_rest_time(
+    distance: float, limits: TrajectoryLimits = DEFAULT_TRAJECTORY_LIMITS
+) -> float:
+    """The minimum time (s) to travel ``distance`` (m) in a straight line from rest to rest:
+    ``2 sqrt(d / a_max)`` when ``v_max`` is never reached, else ``d / v_max + v_max / a_max``."""
+    d = max(float(distance), 0.0)
+    v, a = limits.v_max, limits.a_max
+    return 2.0 * math.sqrt(d / a) if d <= v * v / a else d / v + v / a
