@@ -1,17 +1,35 @@
 """The paper's method as a :class:`~gcs.hunt.strategy.Strategy` (Fig. 3 flow chart).
 
-Replan (assign + PSO + time-parameterise) when there is no plan, the hunters
-changed, an obstacle changed, the replan period elapsed, or the target moved
-more than ``replan_distance`` from where it was at the last plan while some
-hunter is still on its way. A replan:
+A full re-plan (re-assign + PSO + time-parameterise) happens when there is no plan, the
+hunters changed, the obstacles' shapes changed, or the replan period elapsed. It:
 
 1. places the formation on the target and re-assigns vertices with the
    cosine cost and hysteresis (:func:`gcs.hunt.allocation.reassign`: switch
    only for a clear gain, never for a hunter already locked on its vertex);
-2. plans PSO paths from the hunters' current positions to their vertices;
-3. time-parameterises each path, starting at the hunter's current speed
-   along the path. A hunter that keeps its vertex and is already within
-   ``lock_radius`` of it gets no new trajectory: it keeps tracking.
+2. keeps the trajectory of every hunter that keeps its vertex while that trajectory is
+   still good (below); a hunter within ``lock_radius`` of its vertex gets none (it tracks);
+3. plans PSO paths for the others from their current positions and time-parameterises
+   them, starting at the hunter's current speed along the path.
+
+Between full re-plans only the hunters whose trajectory went bad are re-planned (every
+``replan_interval`` at most). A trajectory goes bad when
+
+- **the target's prediction moved**: the strategy assumes the target keeps its current
+  velocity (``TargetState.velocity``; exact for a straight line, within centimetres for
+  the figures' slow circle over a few seconds; an evasive target is not predictable and
+  is simply re-planned against as its prediction moves). Each path ends where the vertex
+  will be when the hunter arrives (intercept: the arrival time from the rest-to-rest time
+  of the straight line, refined, then the path's end moved to where the vertex will be at
+  the trajectory's real duration). A trajectory is re-planned when the vertex's predicted
+  position at its arrival moved more than ``replan_distance`` from its end;
+- **it meets a moving obstacle**: each obstacle's velocity is estimated from its centre
+  over the last ~0.5 s of pictures; the rest of the trajectory, and 1 s at its end, is
+  checked in space-time against every obstacle moved at that velocity (vehicle radius
+  plus half the planner's margin: hysteresis against the full margin the plan used). A
+  moving obstacle alone (the world moved, the plan is still clear) re-plans nothing.
+  When planning, PSO avoids each moving obstacle's swept volume over the expected flight
+  time (copies along its predicted track); where that closes the way, it plans around
+  the obstacles as they are and the space-time check re-plans later if needed.
 
 Each step returns the trajectory sample at ``t - plan_time``; once a
 hunter's trajectory is finished it tracks its live vertex (target position

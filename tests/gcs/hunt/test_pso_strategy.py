@@ -137,3 +137,96 @@ def test_setpoint_yaw_points_at_target():
     assert sps[0].yaw == pytest.approx(-3 * np.pi / 4)  # from (4, 4) towards the origin
     assert sps[3].yaw == pytest.approx(np.pi / 4)
     assert strategy.step(0.1, [], _static(0.1), []) == []
+
+
+# ---------------------------------------------------------------------------------------------
+# moving obstacles and moving targets
+
+
+def test_swept_volume_copies_along_the_track():
+    from gcs.hunt.obstacles import Sphere
+    from gcs.hunt.pso_strategy import swept
+
+    ball = Sphere(center=(0.0, 2.5, 6.0), radius=0.75)
+    out = swept([ball, FIG6_CYL], np.array([[1.0, 0, 0], [0, 0, 0]]), 2.0, 0.65)
+    # copies at most half the inflated size (0.5 * 1.4 m = 0.7 s at 1 m/s) apart: 4 copies
+    assert [o.center for o in out[:4]] == [
+        pytest.approx((x, 2.5, 6.0)) for x in (0.0, 2.0 / 3.0, 4.0 / 3.0, 2.0)
+    ]
+    assert out[4] == FIG6_CYL and len(out) == 5  # the static cylinder as it is
+
+
+def test_obstacle_velocity_is_estimated_and_a_clear_plan_kept():
+    from gcs.hunt.obstacles import Sphere
+
+    def ball(t):  # far above the hunters, moving along x at 1.5 m/s
+        return [Sphere(center=(-6.0 + 1.5 * t, 0.0, 14.0), radius=0.5)]
+
+    strategy = PSOStrategy(PSOStrategyConfig(replan_period=None), seed=2)
+    pos, vel = FIG5_STARTS.copy(), np.zeros((4, 3))
+    for k in range(round(4.0 / DT) + 1):
+        t = k * DT
+        hunters = [HunterState(i + 1, pos[i], vel[i]) for i in range(4)]
+        sps = strategy.step(t, hunters, _static(t), ball(t))
+        pos = np.array([sp.position for sp in sps])
+        vel = np.array([sp.velocity for sp in sps])
+    np.testing.assert_allclose(strategy.obstacle_velocities, [[1.5, 0.0, 0.0]], atol=1e-9)
+    assert strategy.replans == 1  # the obstacle moved on every step, the plan stayed clear
+    err = np.linalg.norm(pos - (_static(0).position + OFFSETS), axis=1)
+    assert err.max() < 1e-9
+
+
+def test_an_obstacle_moving_into_a_path_replans_that_hunter_and_is_missed():
+    from gcs.hunt.obstacles import Sphere
+
+    # a ball along x at 2 m/s through hunter 1's straight line (4,4,5) -> (1,1,9) where
+    # hunter 1 would be at t = 1.08 s, (2.6, 2.6, 6.9); the first plan (no velocity known
+    # yet) is clear of the ball where it is
+    def ball(t):
+        return [Sphere(center=(0.44 + 2.0 * t, 2.6, 6.9), radius=0.5)]
+
+    strategy = PSOStrategy(PSOStrategyConfig(replan_period=None), seed=4)
+    pos, vel = FIG5_STARTS.copy(), np.zeros((4, 3))
+    clearance = np.inf
+    for k in range(round(5.0 / DT) + 1):
+        t = k * DT
+        hunters = [HunterState(i + 1, pos[i], vel[i]) for i in range(4)]
+        obs = ball(t)
+        sps = strategy.step(t, hunters, _static(t), obs)
+        pos = np.array([sp.position for sp in sps])
+        vel = np.array([sp.velocity for sp in sps])
+        c = np.array(obs[0].center)
+        clearance = min(clearance, float(np.min(np.linalg.norm(pos - c, axis=1))) - 0.5)
+    assert clearance > 0.25  # the vehicle radius: never touched
+    err = np.linalg.norm(pos - (_static(0).position + OFFSETS), axis=1)
+    assert err.max() < 0.3
+    assert 2 <= strategy.replans <= 10  # re-planned for the ball, not on every step
+
+
+def test_a_moving_target_is_intercepted_where_its_vertex_will_be():
+    v = np.array([0.5, 0.0, 0.0])  # a straight line at constant velocity: exactly predictable
+
+    def line(t):
+        return TargetState(np.array([0.0, 0.0, 8.0]) + v * t, v)
+
+    strategy = PSOStrategy(PSOStrategyConfig(replan_period=None), seed=1)
+    pos, vel = FIG5_STARTS.copy(), np.zeros((4, 3))
+    arrived = {}
+    for k in range(round(5.0 / DT) + 1):
+        t = k * DT
+        hunters = [HunterState(i + 1, pos[i], vel[i]) for i in range(4)]
+        sps = strategy.step(t, hunters, line(t), [])
+        pos = np.array([sp.position for sp in sps])
+        vel = np.array([sp.velocity for sp in sps])
+        plan = strategy.plan
+        for i, traj in enumerate(plan.trajectories):
+            if i not in arrived and t >= plan.start(i) + traj.duration:
+                arrived[i] = t
+    assert strategy.replans == 1  # the prediction held: no re-plan while flying
+    assert len(arrived) == 4
+    # each trajectory ended on the vertex as it was at the trajectory's end
+    plan = strategy.plan
+    for i, traj in enumerate(plan.trajectories):
+        t_end = plan.start(i) + traj.duration
+        np.testing.assert_allclose(traj.end, line(t_end).position + OFFSETS[i], atol=1e-4)
+    np.testing.assert_allclose(pos, line(5.0).position + OFFSETS, atol=1e-9)
