@@ -231,6 +231,7 @@ class ConsoleApp(App):
         *,
         pace: float | None = None,
         idle_clock: bool = True,
+        idle_speed: float | None = None,
         backend=None,
     ) -> None:
         super().__init__()
@@ -238,6 +239,7 @@ class ConsoleApp(App):
         self.options = options
         self.pace = pace
         self.idle_clock = idle_clock
+        self.idle_speed = idle_speed
         self._given_backend = backend
         self.session = ConsoleSession(scenario, options, self._say)
         self.last_view = None
@@ -259,6 +261,14 @@ class ConsoleApp(App):
 
     def on_mount(self) -> None:
         self.sub_title = f"{self.scenario.name} ({self.options.mode})"
+        # The main screen's widgets, kept: timers also fire while a modal or the detail
+        # view is on top, where a query would find nothing.
+        self.fleet = self.query_one(FleetTable)
+        self.map_view = self.query_one(MapView)
+        self.hunt_panel = self.query_one(HuntPanel)
+        self.event_log = self.query_one("#log", RichLog)
+        self.message_line = self.query_one("#message", Static)
+        self.command_input = self.query_one("#cmdline", Input)
         self.open_backend()
 
     @work(exclusive=True, group="open")
@@ -266,7 +276,8 @@ class ConsoleApp(App):
         self._say(f"opening {self.scenario.name}: {self.scenario.vehicles.count} vehicles, "
                   f"{self.options.mode}; nothing flies until you say so (`start`)", "bold")
         try:
-            await self.session.open(self._given_backend, pace=self.pace)
+            await self.session.open(self._given_backend, pace=self.pace,
+                                    idle_speed=self.idle_speed)
         except Exception as e:  # could not start: say so and leave
             self._say(f"could not open the backend: {e}", "red")
             self.exit(return_code=2, message=f"uav-hunt console: error: {e}")
@@ -275,17 +286,15 @@ class ConsoleApp(App):
             self.session._clock.cancel()
             self.session._clock = None
         self.refresh_view()
-        self.query_one(FleetTable).focus()
+        self.fleet.focus()
         self.set_interval(1.0 / REDRAW_HZ, self.refresh_view)
         self.ready.set()
 
     # ---- redraw ---------------------------------------------------------------------------
     def _say(self, text: str, style: str = "") -> None:
-        try:
-            log = self.query_one("#log", RichLog)
-        except Exception:
-            return
-        log.write(Text(text, style=style))
+        log = getattr(self, "event_log", None)
+        if log is not None:
+            log.write(Text(text, style=style))
 
     def refresh_view(self) -> None:
         s = self.session
@@ -295,9 +304,9 @@ class ConsoleApp(App):
             self._say(text, style)
         view = s.view()
         self.last_view = view
-        self.query_one(FleetTable).show(view.rows)
-        self.query_one(MapView).show(view.map)
-        self.query_one(HuntPanel).show(view.hunt)
+        self.fleet.show(view.rows)
+        self.map_view.show(view.map)
+        self.hunt_panel.show(view.hunt)
         self.redraw_times.append(time.monotonic())
 
     def redraw_rate_hz(self) -> float:
@@ -306,21 +315,20 @@ class ConsoleApp(App):
 
     def message(self, text: str) -> None:
         self.messages.append(text)
-        self.query_one("#message", Static).update(text)
+        self.message_line.update(text)
         self._say(text, "yellow")
 
     # ---- the command line -----------------------------------------------------------------
     def action_command_line(self, prefill: str = "") -> None:
-        line = self.query_one("#cmdline", Input)
+        line = self.command_input
         line.add_class("open")
         line.value = prefill
         line.cursor_position = len(prefill)
         line.focus()
 
     def action_close_command_line(self) -> None:
-        line = self.query_one("#cmdline", Input)
-        line.remove_class("open")
-        self.query_one(FleetTable).focus()
+        self.command_input.remove_class("open")
+        self.fleet.focus()
 
     def palette_command(self, name: str) -> None:
         if USAGE[name] == name:  # no arguments: run it
@@ -338,7 +346,7 @@ class ConsoleApp(App):
 
     @property
     def selected(self) -> int | None:
-        return self.query_one(FleetTable).selected_sysid
+        return self.fleet.selected_sysid
 
     def action_run(self, text: str) -> None:
         self.run_command(text)
@@ -359,7 +367,7 @@ class ConsoleApp(App):
         except ParseError as e:
             self.message(str(e))
             return
-        self.query_one("#message", Static).update("")
+        self.message_line.update("")
         self._say(f"> {text}", "bold")
         if isinstance(action, MissionAction) and action.command == "quit":
             await self._quit()

@@ -85,6 +85,7 @@ class ConsoleSession:
         self.tracker = Tracker(scenario.sysids)
         self._clock: asyncio.Task | None = None
         self.closed = False
+        self.idle_speed: float | None = None
 
     @property
     def sysids(self) -> tuple[int, ...]:
@@ -95,9 +96,16 @@ class ConsoleSession:
         return STRATEGIES
 
     # ---- life cycle -----------------------------------------------------------------------
-    async def open(self, backend: Backend | None = None, pace: float | None = None) -> None:
+    async def open(
+        self,
+        backend: Backend | None = None,
+        pace: float | None = None,
+        idle_speed: float | None = None,
+    ) -> None:
         """Open the scenario's backend (or take ``backend``); in-process, pace it at ``pace``
-        (default the scenario's speed factor) and run the idle clock."""
+        (default the scenario's speed factor) and run the idle clock at ``idle_speed`` x wall
+        time (default the pace, at most IDLE_MAX_SPEED)."""
+        self.idle_speed = idle_speed
         inner = backend if backend is not None else await open_backend(self.scenario, self.options)
         self.backend = OperatorBackend(inner)
         if self.options.mode == "inprocess" and hasattr(inner, "pace"):
@@ -110,7 +118,7 @@ class ConsoleSession:
         assert self.backend is not None
         loop = asyncio.get_running_loop()
         pace = getattr(self.backend.inner, "pace", None) or IDLE_MAX_SPEED
-        speed = min(pace, IDLE_MAX_SPEED)
+        speed = self.idle_speed or min(pace, IDLE_MAX_SPEED)
         while True:
             if self.busy:
                 await asyncio.sleep(0.02)
