@@ -373,12 +373,16 @@ class PSOStrategy:
             traj = self._parameterise(pts, vel[i])
             # the flight takes traj.duration, not the estimate: move the path's end (blended
             # along its length) to where the vertex will be then
-            shift = vt * (traj.duration - eta[k])
             path = paths[k]
-            if float(np.linalg.norm(shift)) > 1e-3:
+            planned = eta[k]
+            for _ in range(3):  # the moved end changes the duration a little: refine
+                shift = vt * (traj.duration - planned)
+                if float(np.linalg.norm(shift)) <= 1e-4:
+                    break
                 seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
                 frac = np.concatenate([[0.0], np.cumsum(seg)]) / max(float(seg.sum()), 1e-9)
                 pts = pts + frac[:, None] * shift[None, :]
+                planned = traj.duration
                 traj = self._parameterise(pts, vel[i])
                 length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
                 path = dataclasses.replace(path, points=pts, length=length)

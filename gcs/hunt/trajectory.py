@@ -6,6 +6,8 @@ finely sampled smooth path). The speed profile ``v(s)`` is the classic
 forward/backward pass on the samples:
 
 - speed limit ``v <= v_max`` and curvature limit ``v**2 * kappa <= lateral_frac * a_max``;
+- climb and descent rates ``v * t_z <= vz_up_max`` and ``-v * t_z <= vz_down_max``
+  (``t_z`` the vertical part of the unit tangent; the vehicles clamp them);
 - tangential acceleration limited by the friction circle,
   ``|s''| <= sqrt(a_max**2 - (kappa v**2)**2)``, so the total acceleration
   ``|p'' v**2 + p' s''|`` stays within ``a_max`` (kappa taken as the largest
@@ -79,15 +81,26 @@ class PathCurve:
 
 @dataclass(frozen=True)
 class TrajectoryLimits:
-    """Limits (paper: v_max 5 m/s, a_max 5 m/s^2); lateral_frac of a_max may be centripetal."""
+    """Limits (paper: v_max 5 m/s, a_max 5 m/s^2); lateral_frac of a_max may be centripetal.
+
+    ``vz_up_max`` / ``vz_down_max`` (m/s, None: no limit) cap the climb and descent rates:
+    the vehicles' own position controllers clamp them (PX4's MPC_Z_VEL_MAX_UP 3 m/s and
+    MPC_Z_VEL_MAX_DN 1.5 m/s by default), and a trajectory that climbs faster is flown late
+    and off the path. Defaults: PX4's.
+    """
 
     v_max: float = 5.0
     a_max: float = 5.0
     lateral_frac: float = 0.8
+    vz_up_max: float | None = 3.0
+    vz_down_max: float | None = 1.5
 
     def __post_init__(self) -> None:
         if not (self.v_max > 0.0 and self.a_max > 0.0 and 0.0 < self.lateral_frac < 1.0):
             raise ValueError("need v_max > 0, a_max > 0 and 0 < lateral_frac < 1")
+        for vz in (self.vz_up_max, self.vz_down_max):
+            if vz is not None and not vz > 0.0:
+                raise ValueError("vz_up_max and vz_down_max must be positive (or None)")
 
 
 DEFAULT_TRAJECTORY_LIMITS = TrajectoryLimits()
@@ -188,6 +201,15 @@ def time_parameterise(
     a_max, v_max = limits.a_max, limits.v_max
     lat = limits.lateral_frac * a_max
     v2_lim = np.minimum(v_max * v_max, lat / np.maximum(kappa_node, 1e-12))
+    # climb / descent rate: speed * (the steepest tangent within one knot spacing)
+    tz = d1[:, 2] / np.maximum(n1, 1e-12)
+    for vz, sign in ((limits.vz_up_max, 1.0), (limits.vz_down_max, -1.0)):
+        if vz is None:
+            continue
+        steep = np.lib.stride_tricks.sliding_window_view(
+            np.pad(np.maximum(sign * tz, 0.0), sub, mode="edge"), 2 * sub + 1
+        )[::sub].max(axis=1)
+        v2_lim = np.minimum(v2_lim, (vz / np.maximum(steep, 1e-12)) ** 2)
     ds = np.diff(arc)
 
     # forward / backward passes on plain floats (K ~ 100: faster than numpy here)

@@ -1,5 +1,7 @@
 """Time parameterisation: limits by finite differences, the 1.87 s straight line."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -142,3 +144,24 @@ def test_path_curve_interpolates_and_keeps_lines_straight():
     np.testing.assert_allclose(line(s, 2), 0.0, atol=1e-12)
     with pytest.raises(ValueError):
         line(s, 3)
+
+
+def test_climb_and_descent_rates_are_limited():
+    from gcs.hunt.trajectory import TrajectoryLimits, rest_to_rest_time, time_parameterise
+
+    up = np.array([[0.0, 0, 2], [0, 0, 8]])  # 6 m straight up: at most 3 m/s
+    lim = TrajectoryLimits()  # vz_up_max 3, vz_down_max 1.5 (PX4's defaults)
+    traj = time_parameterise(up, lim)
+    assert traj.duration == pytest.approx(6.0 / 3.0 + 3.0 / 5.0, abs=1e-6)
+    vz = traj.sample(np.linspace(0, traj.duration, 400))[1][:, 2]
+    assert vz.max() <= 3.0 + 1e-9
+    down = time_parameterise(up[::-1], lim)  # 6 m down at 1.5 m/s
+    assert down.duration == pytest.approx(6.0 / 1.5 + 1.5 / 5.0, abs=5e-3)  # knot spacing
+    free = time_parameterise(up, TrajectoryLimits(vz_up_max=None))
+    assert free.duration == pytest.approx(rest_to_rest_time(6.0, lim), abs=1e-3)  # 2.2 s
+    # a 45-degree climb: the vertical rate binds at 3 / sin(45 deg) = 4.24 m/s along the path
+    slope = time_parameterise(np.array([[0.0, 0, 0], [8, 0, 8]]), lim)
+    v = np.linalg.norm(slope.sample(np.linspace(0, slope.duration, 400))[1], axis=1)
+    assert v.max() == pytest.approx(3.0 * math.sqrt(2.0), abs=1e-6)
+    with pytest.raises(ValueError, match="vz_up_max"):
+        TrajectoryLimits(vz_up_max=0.0)
