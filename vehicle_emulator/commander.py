@@ -17,6 +17,7 @@ from protocol.px4 import AutoSubMode, FlightMode, MainMode
 
 from .control import AttitudeSetpoint, RatesSetpoint, TrajectorySetpoint, land_descent_speed
 from .dynamics import RigidBodyState
+from .mission import MissionRunner
 from .params import ParamStore
 from .rotation import Vec3
 
@@ -102,6 +103,7 @@ class Commander:
     home: Vec3 = (0.0, 0.0, 0.0)  # local NED
     home_yaw: float = 0.0
     offboard: OffboardStream = field(default_factory=OffboardStream)
+    mission: MissionRunner = field(default_factory=MissionRunner)
     events: list[tuple[int, str]] = field(default_factory=list)
     position_valid: bool = True  # local position estimate (always, until GPS loss exists)
     velocity_valid: bool = True
@@ -109,6 +111,8 @@ class Commander:
     _hold_yaw: float = 0.0
     _takeoff_target: Vec3 = (0.0, 0.0, -2.5)
     _rtl_phase: str = "climb"
+    _mission_landing: bool = False
+    _mission_holding: bool = False
     _land_xy: tuple[float, float] = (0.0, 0.0)
     _landed_since: float = 0.0
     _maybe_landed_since: float | None = None
@@ -137,7 +141,15 @@ class Commander:
         if self.mode == FlightMode.OFFBOARD and not self.offboard_available(now):
             self.say(mavlink.MAV_SEVERITY_CRITICAL, "Arming denied: no offboard signal")
             return TEMPORARILY_REJECTED
-        if self.mode not in (FlightMode.HOLD, FlightMode.TAKEOFF, FlightMode.OFFBOARD):
+        if self.mode == FlightMode.MISSION and not self.mission.valid:
+            self.say(mavlink.MAV_SEVERITY_CRITICAL, "Arming denied: no valid mission")
+            return TEMPORARILY_REJECTED
+        if self.mode not in (
+            FlightMode.HOLD,
+            FlightMode.TAKEOFF,
+            FlightMode.OFFBOARD,
+            FlightMode.MISSION,
+        ):
             self.say(mavlink.MAV_SEVERITY_CRITICAL, "Arming denied: not in a mode that arms")
             return TEMPORARILY_REJECTED
         self.armed = True
@@ -148,6 +160,8 @@ class Commander:
         self.home_yaw = self._yaw(state)
         self._hold_target = state.position
         self._hold_yaw = self.home_yaw
+        if self.mode == FlightMode.MISSION:
+            self._start_mission(state)
         self.say(mavlink.MAV_SEVERITY_INFO, "Armed by external command")
         return ACCEPTED
 
@@ -215,8 +229,12 @@ class Commander:
                 AutoSubMode.RTL: FlightMode.RTL,
             }.get(sub)
             if sub == AutoSubMode.MISSION:
-                self.say(mavlink.MAV_SEVERITY_CRITICAL, "Mission rejected: no mission")
-                return TEMPORARILY_REJECTED
+                # As with Offboard, PX4 keeps the choice while disarmed; arming checks it.
+                if self.armed and not self.mission.valid:
+                    self.say(mavlink.MAV_SEVERITY_CRITICAL, "Mission rejected: no mission")
+                    return TEMPORARILY_REJECTED
+                self._set_mode(FlightMode.MISSION, now, state)
+                return ACCEPTED
             if wanted is None:
                 return DENIED
             if wanted == FlightMode.TAKEOFF:
@@ -276,6 +294,8 @@ class Commander:
         elif mode == FlightMode.LAND:
             self._land_xy = (state.position[0], state.position[1])
             self._hold_yaw = self._yaw(state)
+        elif mode == FlightMode.MISSION and mode != self.mode and self.armed:
+            self._start_mission(state)
         elif mode == FlightMode.RTL:
             self._rtl_phase = "climb"
             self._hold_yaw = self._yaw(state)
@@ -290,6 +310,11 @@ class Commander:
                 FlightMode.HOLD,
             )
 
+    def _start_mission(self, state: RigidBodyState) -> None:
+        self._mission_landing = False
+        self._mission_holding = False
+        self.mission.start(state.position, self._yaw(state), self.landed)
+
     def _yaw(self, state: RigidBodyState) -> float:
         w, x, y, z = state.attitude
         return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
@@ -300,6 +325,8 @@ class Commander:
         self._now = now
         self._update_land_detector(now, state, thrust_cmd)
         if self.armed and self.landed:
+            if self.mode == FlightMode.MISSION and self._mission_landing:
+                self.mission.landed(state.position)
             if self.mode == FlightMode.LAND or (
                 self.mode == FlightMode.RTL and self._rtl_phase == "land"
             ):
@@ -393,8 +420,10 @@ class Commander:
             return LandedState.ON_GROUND
         if self.mode == FlightMode.TAKEOFF:
             return LandedState.TAKEOFF
-        if self.mode == FlightMode.LAND or (
-            self.mode == FlightMode.RTL and self._rtl_phase == "land"
+        if (
+            self.mode == FlightMode.LAND
+            or (self.mode == FlightMode.RTL and self._rtl_phase == "land")
+            or (self.mode == FlightMode.MISSION and self._mission_landing)
         ):
             return LandedState.LANDING
         return LandedState.IN_AIR
@@ -436,10 +465,33 @@ class Commander:
             return (Idle() if self.landed else self._land_setpoint(state)), True
         if mode == FlightMode.RTL:
             return self._rtl_setpoint(state), True
+        if mode == FlightMode.MISSION:
+            return self._mission_setpoint(state)
         # HOLD (and anything else): hold a point; on the ground, idle.
         if self.landed:
             return Idle(), False
         return self._hold_setpoint(), True
+
+    def _mission_setpoint(self, state: RigidBodyState) -> tuple[Demand, bool]:
+        kind, sp = self.mission.step(
+            state.position, state.velocity, self._now, self.home, self.params
+        )
+        if kind == "rtl":
+            self._set_mode(FlightMode.RTL, self._now, state)
+            return self._rtl_setpoint(state), True
+        if kind == "land" and sp is not None:
+            self._mission_landing = True
+            self._land_xy = (sp.position[0], sp.position[1])
+            self._hold_yaw = sp.yaw
+            return (Idle() if self.landed else self._land_setpoint(state)), True
+        if kind == "hold" or sp is None:
+            # Mission done (or cleared): PX4 loiters where the last item left it.
+            if not self._mission_holding:
+                self._mission_holding = True
+                self._hold_target, self._hold_yaw = state.position, self._yaw(state)
+            return (Idle() if self.landed else self._hold_setpoint()), not self.landed
+        self._mission_holding = False
+        return sp, True
 
     def _offboard_yaw(self, state: RigidBodyState, sp: TrajectorySetpoint) -> float:
         if math.isfinite(sp.yawspeed):

@@ -19,6 +19,7 @@ from protocol.px4 import decode_custom_mode
 
 from . import commander as cmdr
 from .control import AttitudeSetpoint, RatesSetpoint, TrajectorySetpoint
+from .mission import MissionProtocol
 from .params import ParamError, decode_bytewise, encode_bytewise
 from .rotation import q_normalized, q_to_euler
 from .telemetry import MAVLINK_MSG_ID_PROTOCOL_VERSION, StreamTable, TelemetryBuilder
@@ -145,6 +146,13 @@ class MessageHandler:
         self.compid = M.MAV_COMP_ID_AUTOPILOT1
         self.rejected: Counter = Counter()
         self.links: list[Link] = []  # all of the vehicle's links (set by the process)
+        self.missions = MissionProtocol(
+            self._latlon_to_local, origin.alt_m, vehicle.commander.mission, vehicle.commander.say
+        )
+
+    def _latlon_to_local(self, lat: float, lon: float) -> tuple[float, float]:
+        north, east = self.origin.project(lat, lon)
+        return north - self.home_en[1], east - self.home_en[0]
 
     # -- entry point --
     def handle(self, link: Link, msg: M.MAVLink_message) -> None:
@@ -185,31 +193,44 @@ class MessageHandler:
                 M.MAVLink_timesync_message(int(self.v.now * 1e9), m.ts1)
             )
 
+    # -- missions (vehicle_emulator.mission) --
+    def _mission_reply(self, link: Link, msgs: list) -> None:
+        for msg in msgs:
+            link.send(msg)
+
+    @staticmethod
+    def _partner(m) -> tuple[int, int]:
+        return (m.get_srcSystem(), m.get_srcComponent())
+
     def on_mission_request_list(self, link: Link, m) -> None:
-        link.send(
-            M.MAVLink_mission_count_message(
-                m.get_srcSystem(), m.get_srcComponent(), 0, getattr(m, "mission_type", 0)
-            )
-        )
+        mt = getattr(m, "mission_type", 0)
+        self._mission_reply(link, self.missions.on_request_list(self._partner(m), mt))
 
     def on_mission_count(self, link: Link, m) -> None:
-        result = M.MAV_MISSION_ACCEPTED if m.count == 0 else M.MAV_MISSION_UNSUPPORTED
-        link.send(
-            M.MAVLink_mission_ack_message(
-                m.get_srcSystem(), m.get_srcComponent(), result, getattr(m, "mission_type", 0)
-            )
-        )
+        mt = getattr(m, "mission_type", 0)
+        self._mission_reply(link, self.missions.on_count(self._partner(m), m.count, mt))
+
+    def on_mission_item_int(self, link: Link, m) -> None:
+        self._mission_reply(link, self.missions.on_item(self._partner(m), m, True))
+
+    def on_mission_item(self, link: Link, m) -> None:
+        self._mission_reply(link, self.missions.on_item(self._partner(m), m, False))
+
+    def on_mission_request_int(self, link: Link, m) -> None:
+        mt = getattr(m, "mission_type", 0)
+        self._mission_reply(link, self.missions.on_request(self._partner(m), m.seq, mt, True))
+
+    def on_mission_request(self, link: Link, m) -> None:
+        mt = getattr(m, "mission_type", 0)
+        self._mission_reply(link, self.missions.on_request(self._partner(m), m.seq, mt, False))
 
     def on_mission_clear_all(self, link: Link, m) -> None:
-        link.send(
-            M.MAVLink_mission_ack_message(
-                m.get_srcSystem(),
-                m.get_srcComponent(),
-                M.MAV_MISSION_ACCEPTED,
-                getattr(m, "mission_type", 0),
-                0,
-            )
-        )
+        mt = getattr(m, "mission_type", 0)
+        self._mission_reply(link, self.missions.on_clear(self._partner(m), mt))
+
+    def on_mission_set_current(self, link: Link, m) -> None:
+        if not self.missions.on_set_current(m.seq):
+            raise Rejected(f"mission item {m.seq} does not exist")
 
     # -- parameters --
     def _param_value(self, name: str) -> M.MAVLink_message:
@@ -370,6 +391,9 @@ class MessageHandler:
             return c.set_mode(int(p[1]), int(p[2]), s, now), None
         if command == M.MAV_CMD_DO_REPOSITION:
             return c.reposition(s, now, self._reposition_target(p), p[3]), None  # yaw rad, as PX4
+        if command == M.MAV_CMD_DO_SET_MISSION_CURRENT:
+            seq = int(p[0]) if math.isfinite(p[0]) else -1
+            return (cmdr.ACCEPTED if self.missions.on_set_current(seq) else cmdr.DENIED), None
         if command == M.MAV_CMD_DO_FLIGHTTERMINATION:
             return (c.terminate() if p[0] > 0.5 else cmdr.ACCEPTED), None
         if command == M.MAV_CMD_DO_CHANGE_SPEED:

@@ -170,6 +170,9 @@ class VehicleProcess:
         for severity, text in v.commander.take_events():
             for link in self.links:
                 link.send(self.telemetry.statustext(severity, text))
+        for msg in self.telemetry.mission_events():
+            for link in self.links:
+                link.send(msg)
         if now >= self._next_heartbeat:
             self._next_heartbeat += HEARTBEAT_INTERVAL_S
             hb = self.telemetry.heartbeat()

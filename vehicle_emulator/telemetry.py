@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 from protocol.geodesy import GeoOrigin
 from protocol.mavlink import mavlink
+from protocol.px4 import FlightMode
 
 from .commander import LandedState
 from .rotation import q_to_euler
@@ -33,6 +34,7 @@ ONBOARD_RATES: dict[int, float] = {
     M.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
     M.MAVLINK_MSG_ID_SYSTEM_TIME: 1.0,
     M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: 0.1,
+    M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,  # PX4's mission manager: on change and ~1 Hz
 }
 NORMAL_RATES: dict[int, float] = {
     M.MAVLINK_MSG_ID_ATTITUDE: 15.0,
@@ -48,6 +50,7 @@ NORMAL_RATES: dict[int, float] = {
     M.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
     M.MAVLINK_MSG_ID_SYSTEM_TIME: 1.0,
     M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: 0.1,
+    M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
 }
 HEARTBEAT_INTERVAL_S = 1.0
 
@@ -189,6 +192,7 @@ class TelemetryBuilder:
             M.MAVLINK_MSG_ID_VFR_HUD: self.vfr_hud,
             M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self.autopilot_version,
             MAVLINK_MSG_ID_PROTOCOL_VERSION: self.protocol_version,
+            M.MAVLINK_MSG_ID_MISSION_CURRENT: self.mission_current,
         }
 
     def can_build(self, msg_id: int) -> bool:
@@ -388,6 +392,35 @@ class TelemetryBuilder:
             self.uid,
             list(self.uid.to_bytes(8, "little")) + [0] * 10,
         )
+
+    def mission_current(self) -> M.MAVLink_message:
+        c = self.v.commander
+        run = c.mission
+        total = len(run.plan)
+        if total == 0:
+            state = M.MISSION_STATE_NO_MISSION
+        elif run.finished:
+            state = M.MISSION_STATE_COMPLETE
+        elif c.mode == FlightMode.MISSION and c.armed:
+            state = M.MISSION_STATE_ACTIVE
+        elif run.current > 0:
+            state = M.MISSION_STATE_PAUSED
+        else:
+            state = M.MISSION_STATE_NOT_STARTED
+        seq = min(run.current, max(total - 1, 0))
+        return M.MAVLink_mission_current_message(
+            seq, total, state, 1 if c.mode == FlightMode.MISSION else 0
+        )
+
+    def mission_events(self) -> list[M.MAVLink_message]:
+        """MISSION_ITEM_REACHED and MISSION_CURRENT as they happen (sent on every link)."""
+        out = []
+        for kind, seq in self.v.commander.mission.take_events():
+            if kind == "reached":
+                out.append(M.MAVLink_mission_item_reached_message(seq))
+            elif self.v.commander.mission.plan:
+                out.append(self.mission_current())
+        return out
 
     def protocol_version(self) -> M.MAVLink_message:
         return ProtocolVersionMessage(200, 100, 200, bytes(8), LIBRARY_VERSION_HASH)

@@ -16,9 +16,9 @@ SPEED = 4.0
 pytestmark = pytest.mark.timeout(120)
 
 
-def run_example(processes, name: str, instance: int) -> subprocess.CompletedProcess:
+def run_example(processes, name: str, instance: int, **params) -> subprocess.CompletedProcess:
     """Start vehicle `instance` and run examples/mavsdk/`name` against its offboard link."""
-    processes.vehicle(instance, speed=SPEED)
+    processes.vehicle(instance, speed=SPEED, params=params)
     url = f"udpin://127.0.0.1:{14540 + instance}"
     return subprocess.run(
         [sys.executable, str(ROOT / "examples" / "mavsdk" / name), url],
@@ -83,10 +83,10 @@ def test_param_get_set(processes):
     assert ints == sum(1 for s in SPECS if s.type == 6)
 
 
-def test_mission_upload_is_answered(processes):
-    r = run_example(processes, "mission.py", 27)
-    # No mission support yet: the upload is refused as MAV_MISSION_UNSUPPORTED, which
-    # MAVSDK reports as MissionResult.UNSUPPORTED; the script says so in one line.
-    assert r.returncode == 1
-    last = r.stderr.strip().splitlines()[-1]
-    assert last.startswith("mission failed: MissionError: UNSUPPORTED"), last
+def test_mission_square_and_return(processes):
+    # RTL_RETURN_ALT 60 m (PX4's default) would only make the test slow.
+    out = ok(run_example(processes, "mission.py", 27, RTL_RETURN_ALT=5))
+    assert "uploaded 4 waypoints" in out
+    progress = [int(n) for n in re.findall(r"mission progress (\d+)/4", out)]
+    assert progress == sorted(progress) and progress[-1] == 4
+    assert "mission finished: 4/4 items" in out
