@@ -200,8 +200,8 @@ class ConsoleApp(App):
     Screen { layout: vertical; }
     #fleet { height: auto; max-height: 14; }
     #middle { height: 1fr; min-height: 12; }
-    #map { width: 1fr; }
-    #hunt { width: 44; border-left: solid $primary; padding: 0 1; }
+    #map { width: 1fr; height: 100%; }
+    #hunt { width: 44; height: 100%; border-left: solid $primary; padding: 0 1; }
     #log { height: 9; border-top: solid $primary; }
     #cmdline { dock: bottom; display: none; }
     #cmdline.open { display: block; }
@@ -277,14 +277,11 @@ class ConsoleApp(App):
                   f"{self.options.mode}; nothing flies until you say so (`start`)", "bold")
         try:
             await self.session.open(self._given_backend, pace=self.pace,
-                                    idle_speed=self.idle_speed)
+                                    idle_speed=self.idle_speed, idle_clock=self.idle_clock)
         except Exception as e:  # could not start: say so and leave
             self._say(f"could not open the backend: {e}", "red")
             self.exit(return_code=2, message=f"uav-hunt console: error: {e}")
             return
-        if self.session._clock is not None and not self.idle_clock:
-            self.session._clock.cancel()
-            self.session._clock = None
         self.refresh_view()
         self.fleet.focus()
         self.set_interval(1.0 / REDRAW_HZ, self.refresh_view)

@@ -143,6 +143,11 @@ class BrailleCanvas:
         return "\n".join(line.plain for line in self.lines())
 
 
+def _tick(v: float) -> str:
+    """A tick label in whole metres (never "-0")."""
+    return str(int(round(v)) or 0)
+
+
 def with_axes(
     canvas: BrailleCanvas, title: str, x_name: str, y_name: str, margin: int = 6
 ) -> Text:
@@ -152,13 +157,13 @@ def with_axes(
     rows = canvas.lines()
     ticks = {0: y1, canvas.rows // 2: (y0 + y1) / 2, canvas.rows - 1: y0}
     for r, line in enumerate(rows):
-        label = f"{ticks[r]:>{margin - 2}.0f} " if r in ticks else " " * (margin - 1)
+        label = f"{_tick(ticks[r]):>{margin - 2}} " if r in ticks else " " * (margin - 1)
         out.append(label, style="dim")
         out.append("│", style="dim")
         out.append_text(line)
         out.append("\n")
     out.append(" " * (margin - 1) + "└" + "─" * canvas.cols + "\n", style="dim")
-    left, mid, right = f"{x0:.0f}", f"{(x0 + x1) / 2:.0f}", f"{x1:.0f}"
+    left, mid, right = _tick(x0), _tick((x0 + x1) / 2), _tick(x1)
     axis = [" "] * (canvas.cols + 1)
     for pos, s in ((0, left), ((canvas.cols - len(mid)) // 2, mid),
                    (canvas.cols + 1 - len(right), right)):

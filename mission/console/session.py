@@ -101,16 +101,21 @@ class ConsoleSession:
         backend: Backend | None = None,
         pace: float | None = None,
         idle_speed: float | None = None,
+        idle_clock: bool = True,
     ) -> None:
         """Open the scenario's backend (or take ``backend``); in-process, pace it at ``pace``
         (default the scenario's speed factor) and run the idle clock at ``idle_speed`` x wall
-        time (default the pace, at most IDLE_MAX_SPEED)."""
+        time (default the pace, at most IDLE_MAX_SPEED); without ``idle_clock`` simulation
+        time passes only while a mission flies (deterministic snapshots)."""
         self.idle_speed = idle_speed
         inner = backend if backend is not None else await open_backend(self.scenario, self.options)
         self.backend = OperatorBackend(inner)
         if self.options.mode == "inprocess" and hasattr(inner, "pace"):
             inner.pace = pace if pace is not None else self.scenario.speed_factor
-            self._clock = asyncio.create_task(self._idle_clock(), name="console-idle-clock")
+            if idle_clock:
+                self._clock = asyncio.create_task(
+                    self._idle_clock(), name="console-idle-clock"
+                )
 
     async def _idle_clock(self) -> None:
         """Simulation time passes while no mission flies (in-process), at the pace, or at
@@ -208,9 +213,7 @@ class ConsoleSession:
 
     def _update_phase(self) -> None:
         assert self.backend is not None
-        if self.busy and self.mission is not None:
-            self._set_phase(self.mission.phase)
-        elif self.landing:
+        if self.landing:
             status = self.backend.vehicle_status().values()
             if not any(st.armed for st in status):
                 self.landing = False
@@ -279,7 +282,13 @@ class ConsoleSession:
         assert self.backend is not None
         scenario = self.scenario.with_overrides(strategy=self.strategy_name)
         self.backend.released.clear()
-        self.mission = HuntMission(scenario, self.backend, control=self.control)  # type: ignore[arg-type]
+        self.mission = HuntMission(
+            scenario,
+            self.backend,  # type: ignore[arg-type]
+            control=self.control,
+            # every control tick: phase changes are logged at the simulation time they happen
+            on_progress=lambda p: self._set_phase(p.phase),
+        )
         self.flown.append(self.mission)
         self.hunt_end = None
         self.landing = False
@@ -300,6 +309,7 @@ class ConsoleSession:
                  f"{self.control})", "green")
 
         async def fly() -> None:
+            self._set_phase("takeoff")
             await m.takeoff()
             await m.fly_to_starts()
             await self._hunt_and_hold(m)

@@ -13,10 +13,11 @@ from mission.console.canvas import BrailleCanvas, fit_limits, with_axes
 from mission.console.state import HuntInfo, MapData, VehicleRow
 from protocol.payloads import Obstacle
 
-COLUMNS = (
-    ("id", "ID"), ("link", "link"), ("hb", "hb s"), ("mode", "mode"), ("armed", "armed"),
-    ("landed", "landed"), ("pos", "x, y, z (m)"), ("speed", "m/s"), ("batt", "batt"),
-    ("vertex", "to vertex"), ("downwash", "downwash s"), ("warn", "warnings"),
+COLUMNS = (  # key, label, width (None: the content's)
+    ("id", "ID", 3), ("link", "link", 4), ("hb", "hb s", 5), ("mode", "mode", 9),
+    ("armed", "armed", 5), ("landed", "landed", 9), ("pos", "x, y, z (m)", 20),
+    ("speed", "m/s", 5), ("batt", "batt", 4), ("vertex", "to vertex", 9),
+    ("downwash", "downwash s", 10), ("warn", "warnings", 24),
 )
 
 
@@ -52,8 +53,8 @@ class FleetTable(DataTable):
     def on_mount(self) -> None:
         self.cursor_type = "row"
         self.zebra_stripes = True
-        for key, label in COLUMNS:
-            self.add_column(label, key=key)
+        for key, label, width in COLUMNS:
+            self.add_column(label, key=key, width=width)
         self._cells: dict[int, tuple] = {}
 
     @property
@@ -73,7 +74,7 @@ class FleetTable(DataTable):
             if old is None:
                 self.add_row(*cells, key=str(r.sysid))
             else:
-                for (key, _), new, was in zip(COLUMNS, cells, old, strict=True):
+                for (key, _, _), new, was in zip(COLUMNS, cells, old, strict=True):
                     if str(new) != str(was) or (
                         isinstance(new, Text) and isinstance(was, Text) and new.style != was.style
                     ):
@@ -174,7 +175,7 @@ def hunt_text(h: HuntInfo) -> Text:
     t = Text()
 
     def line(label: str, value: str | Text, style: str = "") -> None:
-        t.append(f"{label:<16}", style="dim")
+        t.append(f"{label:<15}", style="dim")
         if isinstance(value, Text):
             t.append_text(value)
         else:
@@ -188,7 +189,7 @@ def hunt_text(h: HuntInfo) -> Text:
     line("hunt time", "-" if h.elapsed_s is None else f"{h.elapsed_s:.2f} s")
     cap = f"{h.within}/{h.hunters} within {h.capture_radius:g} m"
     if h.hold_s is not None:
-        cap += f", holding {h.hold_s:.1f} s"
+        cap += f", held {h.hold_s:.1f} s"
     line("capture", cap)
     line("captured in", "-" if h.captured_in_s is None else f"{h.captured_in_s:.2f} s",
          "bold green" if h.captured_in_s is not None else "")
