@@ -6,6 +6,8 @@
     hunt/<arena>/obstacles/<id>           Obstacle (the perception picture)
     hunt/<arena>/truth/vehicle/<sysid>    VehicleTruth (simulation only; the GCS never reads it)
     hunt/<arena>/alive/<role>/<id>        liveliness tokens (role: world, vehicle, gcs, ...)
+    hunt/<arena>/world/control/<what>     operator commands to a simulated world
+                                          (protocol.gcs_state; e.g. move_target)
 
 ``<arena>`` separates simultaneous runs on one zenoh network. Every variable part is one key
 chunk: non-empty, and free of ``/`` and of the characters zenoh reserves for globs and
@@ -77,6 +79,14 @@ def truth_key(arena: str, sysid: int) -> str:
 
 def alive_key(arena: str, role: str, ident: str | int) -> str:
     return f"{arena_prefix(arena)}/alive/{validate_chunk(role, 'role')}/{_id(ident, 'id')}"
+
+
+WORLD_CONTROL_MOVE_TARGET = "move_target"
+
+
+def world_control_key(arena: str, what: str) -> str:
+    """Where an operator's command to the simulated world goes (the world subscribes)."""
+    return f"{arena_prefix(arena)}/world/control/{validate_chunk(what, 'control')}"
 
 
 def target_selector(arena: str) -> str:

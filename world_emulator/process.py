@@ -20,6 +20,7 @@ message on stderr and exit code 2.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import math
@@ -35,6 +36,7 @@ import zenoh
 
 from protocol import keys
 from protocol.constants import WORLD_RATE_HZ, check_speed_factor
+from protocol.gcs_state import decode_move_target
 from protocol.payloads import Obstacle, PayloadError, TargetSample, VehicleTruth, decode, encode
 from protocol.zenoh_session import (
     RejectLog,
@@ -99,6 +101,9 @@ class WorldRunner:
         if not isinstance(world.target, StaticTarget):
             self._truth_sub = session.declare_subscriber(keys.truth_selector(arena), self._on_truth)
         self._token = session.liveliness().declare_token(keys.alive_key(arena, "world", WORLD_ID))
+        self._control_sub = session.declare_subscriber(
+            keys.world_control_key(arena, keys.WORLD_CONTROL_MOVE_TARGET), self._on_move_target
+        )
 
     # zenoh threads -------------------------------------------------------------------------
 
@@ -111,6 +116,21 @@ class WorldRunner:
             except zenoh.ZError as exc:  # the querier may have gone
                 log.debug("reply to %s failed: %s", query.selector, exc)
                 return
+
+    def _on_move_target(self, sample: zenoh.Sample) -> None:
+        """An operator moves the static target (console `target X,Y,Z`)."""
+        key = str(sample.key_expr)
+        try:
+            move = decode_move_target(sample.payload.to_bytes())
+        except PayloadError as exc:
+            self._rejects.reject(key, exc)
+            return
+        if not isinstance(self.world.target, StaticTarget):
+            log.warning("move_target ignored: the target is not static")
+            return
+        with self._lock:
+            self.world = dataclasses.replace(self.world, target=StaticTarget(move.position))
+        log.info("target moved to %s by the operator", move.position)
 
     def _on_truth(self, sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
@@ -179,6 +199,7 @@ class WorldRunner:
 
     def close(self) -> None:
         for entity in (
+            self._control_sub,
             self._token,
             self._truth_sub,
             self._queryable,

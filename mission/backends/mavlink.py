@@ -50,6 +50,7 @@ from mission.backends.contract import (
 from mission.backends.launcher import Launcher, LaunchError
 from mission.errors import RunFault, UserError, VehicleFault
 from protocol import keys
+from protocol.gcs_state import MoveTarget, encode_move_target
 from protocol.mavlink import mavlink
 from protocol.payloads import Obstacle, PayloadError, VehicleTruth, decode
 from protocol.px4 import FlightMode
@@ -158,6 +159,7 @@ class MavlinkBackend:
         backend = cls(
             fleet, picture, truth, speed_factor=speed_factor, sysids=sysids, launcher=launcher
         )
+        backend._world_control = (session, arena)  # for move_target
         await backend._wait_picture()
         return backend
 
@@ -383,7 +385,22 @@ class MavlinkBackend:
         return (await self.fleet[sysid].set_param(name, value)).value
 
     def move_target(self, position: Sequence[float]) -> None:
-        raise BackendUnsupported("moving the target is not wired over zenoh yet")
+        """Ask the simulated world (over zenoh) to move its static target to ``position``.
+
+        The world process subscribes to ``keys.world_control_key(arena, "move_target")``;
+        the picture shows the target where it went. Unsupported when this run did not
+        launch the world.
+        """
+        world = getattr(self, "_world_control", None)
+        if world is None or self.launcher is None:
+            raise BackendUnsupported("this run does not own the simulated world")
+        try:
+            move = MoveTarget(tuple(position))  # type: ignore[arg-type]
+        except PayloadError as e:
+            raise ValueError(str(e)) from None
+        session, arena = world
+        session.put(keys.world_control_key(arena, keys.WORLD_CONTROL_MOVE_TARGET),
+                    encode_move_target(move))
 
     async def close(self) -> None:
         try:
