@@ -244,6 +244,10 @@ def _console(args) -> int:
     return run_console(scenario, options)
 
 
+def _metres(value: float | None) -> str:
+    return "-" if value is None else f"{value:.2f} m"
+
+
 def _summary(report: dict, out: Path) -> None:
     cap = (
         f"captured in {report['capture_time_s']:.2f} s"
@@ -251,10 +255,16 @@ def _summary(report: dict, out: Path) -> None:
         else "NOT captured within the time limit"
     )
     print(
-        f"{report['scenario']}: {cap}; total path {report['total_path_length_m']:.2f} m "
-        f"(lower bound {report['lower_bound_m']:.2f} m); collisions {report['collisions']}; "
-        f"min separation {report['min_separation_m']:.2f} m"
+        f"{report['scenario']}: {cap}; total path {_metres(report['total_path_length_m'])} "
+        f"(lower bound {_metres(report['lower_bound_m'])}); collisions {report['collisions']}; "
+        f"min separation {_metres(report['min_separation_m'])}"
     )
+    faults = report.get("faults", [])
+    if faults:
+        kinds = sorted({f["what"] for f in faults})
+        lost = report.get("picture_lost_s", 0.0)
+        extra = f", {lost:.1f} s without a picture" if lost else ""
+        print(f"{len(faults)} fault(s): {', '.join(kinds)}{extra} (see report.json)")
     print(f"report, trajectories and plots in {out}/")
 
 

@@ -5,9 +5,9 @@ one-line message for people:
 
 - :class:`UserError` (exit 2): something the user can fix before flying: a bad
   scenario file, an unknown strategy, a busy port, a process that cannot start.
-- :class:`VehicleFault` (exit 1): a vehicle refused or did not do what the
-  mission needed (arming refused, start point not reached, landing not done);
-  the message names the vehicle and why.
+- :class:`VehicleFault` (exit 3): a vehicle refused or did not do what the
+  mission needed (arming refused, start point not reached); the run ended on
+  it. The message names the vehicle and why.
 - :class:`RunFault` (exit 3): the run was ended by a fault: a part of it died
   while flying (a vehicle or world process exited).
 """
@@ -28,7 +28,9 @@ class UserError(MissionError, ValueError):
 
 
 class VehicleFault(MissionError):
-    """A vehicle did not do what the mission needed."""
+    """A vehicle did not do what the mission needed; exit code 3 when it ends the run."""
+
+    exit_code = 3
 
     def __init__(self, sysid: int | None, reason: str) -> None:
         super().__init__(f"vehicle {sysid}: {reason}" if sysid is not None else reason)

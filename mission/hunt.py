@@ -25,7 +25,7 @@ from gcs.hunt.controller import (
 )
 from gcs.hunt.strategy import HunterState, Strategy
 from mission.analysis.recording import Recording
-from mission.backends.contract import Backend
+from mission.backends.contract import Backend, Fault, FaultKind
 from mission.errors import VehicleFault
 from mission.scenario import Scenario
 from mission.strategies import make_strategy
@@ -34,6 +34,7 @@ from protocol.constants import ATTITUDE_SETPOINT_RATE_HZ, POSITION_SETPOINT_RATE
 log = logging.getLogger(__name__)
 
 Phase = Literal["idle", "takeoff", "approach", "hunt", "captured", "landing", "landed"]
+Outcome = Literal["captured", "not_captured", "aborted"]
 
 POSITION_RATE_HZ = POSITION_SETPOINT_RATE_HZ  # the GCS's control tick, simulation Hz
 ATTITUDE_RATE_HZ = ATTITUDE_SETPOINT_RATE_HZ
@@ -61,6 +62,9 @@ class FlightResult:
     captured: bool
     capture_time_s: float | None
     wall_time_s: float
+    outcome: Outcome = "not_captured"
+    faults: tuple[Fault, ...] = ()
+    picture_lost_s: float = 0.0  # simulation s of the hunt flown without a fresh target
 
 
 class CaptureMonitor:
@@ -91,6 +95,13 @@ class HuntMission:
 
     ``fly_hunt`` runs them in order; a script or the console may call them itself
     (see mission.api). ``phase`` says where it is.
+
+    A fault degrades the hunt, it does not stop it: a hunter whose link is lost (or
+    whose process died) keeps its vertex in the strategy's picture but gets no
+    command and does not count for capture; while the picture is stale every hunter
+    holds where it is (it never chases a stale target) and the seconds are counted.
+    Every fault lands in ``faults`` (and the report). ``abort`` marks a run that
+    ended early.
     """
 
     def __init__(
@@ -114,7 +125,38 @@ class HuntMission:
         self.hunt_start: float | None = None
         self.phase: Phase = "idle"
         self.errors = np.full(len(self.sysids), np.nan)  # to each hunter's goal, m
+        self.faults: list[Fault] = []
+        self.picture_lost_s = 0.0
+        self.aborted = False
+        self._linked: dict[int, bool] = {}
+        self._picture_ok = True
         self._wall0 = time.monotonic()
+
+    # ---- faults ---------------------------------------------------------------------
+    def fault(self, fault: Fault) -> None:
+        """Record a fault (and log it)."""
+        who = f"vehicle {fault.sysid}: " if fault.sysid is not None else ""
+        log.warning("%s%s %s", who, fault.what, fault.detail)
+        self.faults.append(fault)
+
+    def abort(self, what: str, detail: str, sysid: int | None = None) -> None:
+        """Mark the run as ended early (Ctrl-C, a fault it cannot fly on)."""
+        self.aborted = True
+        kind: FaultKind = "interrupted" if what == "interrupted" else "command_failed"
+        self.fault(Fault(kind, self.backend.now(), sysid, detail))
+
+    def _live(self, t: float) -> np.ndarray:
+        """Poll the backend's faults and the links; which hunters are flying on (bool, (N,))."""
+        for f in self.backend.check():
+            self.fault(f)
+        linked = self.backend.linked()
+        for s in self.sysids:
+            up = linked.get(s, False)
+            if self._linked.get(s, True) != up:
+                what: FaultKind = "link_back" if up else "link_lost"
+                self.fault(Fault(what, t, s, "heartbeats back" if up else "no heartbeat"))
+            self._linked[s] = up
+        return np.array([self._linked[s] for s in self.sysids], dtype=bool)
 
     def _snapshot(self) -> tuple[list[HunterState], np.ndarray, np.ndarray]:
         hunters = self.backend.hunters()
@@ -152,21 +194,22 @@ class HuntMission:
         offboard = False
         dt = 1.0 / POSITION_RATE_HZ
         while True:
-            backend.check()
-            backend.command(cmds)
             t = backend.now()
+            live = self._live(t)
+            backend.command({s: c for i, (s, c) in enumerate(cmds.items()) if live[i]})
             _, p, v = self._snapshot()
-            rec.append(t, "approach", p, v, starts, self._modes(), _target_position(backend))
+            rec.append(t, "approach", p, v, starts, self._modes(), _target_position(backend), live)
             err = np.linalg.norm(p - starts, axis=1)
             self._progress("approach", t - t_phase, err)
             if not offboard and t - t_phase >= OFFBOARD_WARMUP_S:
                 await backend.start_offboard_all()
                 offboard = True
             speed = np.linalg.norm(v, axis=1)
-            if offboard and np.all(err < START_TOLERANCE_M) and np.all(speed < START_SPEED_MPS):
+            arrived = (err < START_TOLERANCE_M) & (speed < START_SPEED_MPS)
+            if offboard and live.any() and np.all(arrived[live]):
                 break
             if t - t_phase > timeout_s:
-                worst = int(np.argmax(err))
+                worst = int(np.argmax(np.where(live, err, -np.inf)))
                 raise VehicleFault(
                     self.sysids[worst],
                     f"did not reach its start point within {timeout_s:.0f} s: "
@@ -188,17 +231,40 @@ class HuntMission:
         t_prev = t0 - dt
         rec.mark_hunt_start(t0)
         log.info("phase hunt: strategy %s, control %s", scenario.strategy.name, self.control)
+        hold: dict[int, Command] = {}
+        nan3 = np.full(3, np.nan)
         while True:
-            backend.check()
             t = backend.now()
+            live = self._live(t)
             hunters, p, v = self._snapshot()
             target = backend.target()
-            if target is None:
-                log.warning("no fresh target in the picture: hunters hold")
+            if target is None or not live.any():
+                # No fresh target (or nobody to command): hold where they are.
+                if self._picture_ok and target is None:
+                    why = backend.picture().reason or "no fresh target"
+                    self.fault(Fault("picture_lost", t, None, why))
+                    self._picture_ok = False
+                if not hold:
+                    hold = {
+                        s: PositionCommand(p[i].copy(), np.zeros(3), np.zeros(3), None)
+                        for i, s in enumerate(self.sysids)
+                    }
+                backend.command({s: c for i, (s, c) in enumerate(hold.items()) if live[i]})
+                if target is None:
+                    self.picture_lost_s += max(t - t_prev, 0.0)
+                t_prev = t
+                no_vertex = np.full((len(self.sysids), 3), np.nan)
+                rec.append(t, "hunt", p, v, no_vertex, self._modes(), None, live)
+                monitor.update(t, np.full(0, np.nan))  # capture needs the picture
+                self._progress("hunt", t - t0, np.full(len(self.sysids), np.nan))
                 if t - t0 >= scenario.time_limit_s:
                     break
                 await backend.advance(dt)
                 continue
+            if not self._picture_ok:
+                self.fault(Fault("picture_back", t, None, "fresh target again"))
+                self._picture_ok = True
+            hold = {}
             obstacles = hunt_obstacles(backend.obstacles())
             # The controller integrates over the time that really passed (a busy GCS is late).
             step = min(max(t - t_prev, 1e-3), 0.2)
@@ -211,11 +277,11 @@ class HuntMission:
                 self.strategy.start_plan_later(backend.now() - t)
             backend.command(cmds)
             offsets = self.strategy.vertex_offsets()
-            nan3 = np.full(3, np.nan)
             vertices = np.array([target.position + offsets.get(s, nan3) for s in self.sysids])
-            rec.append(t, "hunt", p, v, vertices, self._modes(), target.position)
+            rec.append(t, "hunt", p, v, vertices, self._modes(), target.position, live)
             err = np.linalg.norm(p - vertices, axis=1)
-            if monitor.captured_at is None and monitor.update(t, err):
+            # Capture counts the hunters that are flying on; a lost one cannot hold a vertex.
+            if monitor.captured_at is None and monitor.update(t, err[live]):
                 rec.add_event(t, "captured")
                 log.info("captured at %.2f s", t - t0)
             phase: Phase = "captured" if monitor.captured_at is not None else "hunt"
@@ -229,20 +295,30 @@ class HuntMission:
         return monitor.captured_at is not None
 
     async def land(self) -> None:
-        """Land every vehicle and wait until they have disarmed."""
+        """Land every vehicle whose link is up and wait until they have disarmed.
+
+        A vehicle that does not land is a fault in the report; the others land anyway.
+        """
         log.info("phase land")
         self.phase = "landing"
-        await self.backend.land_all()
+        try:
+            await self.backend.land_all()
+        except VehicleFault as e:
+            self.fault(Fault("command_failed", self.backend.now(), e.sysid, str(e)))
         self.phase = "landed"
 
     def result(self) -> FlightResult:
         at, start = self.monitor.captured_at, self.hunt_start
         captured = at is not None and start is not None
+        outcome: Outcome = "captured" if captured else "aborted" if self.aborted else "not_captured"
         return FlightResult(
             recording=self.recording,
             captured=captured,
             capture_time_s=at - start if at is not None and start is not None else None,
             wall_time_s=time.monotonic() - self._wall0,
+            outcome=outcome,
+            faults=tuple(self.faults),
+            picture_lost_s=self.picture_lost_s,
         )
 
 

@@ -14,7 +14,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, Literal, TextIO
 
 import numpy as np
 
@@ -24,14 +24,16 @@ from mission.analysis.plots import plot_all
 from mission.analysis.recording import write_trajectories_csv
 from mission.analysis.report import build_report, write_report_json
 from mission.backends.contract import Backend, RunMode
-from mission.errors import UserError
-from mission.hunt import FlightResult, Progress, fly_hunt
+from mission.errors import MissionError, UserError
+from mission.hunt import FlightResult, HuntMission, Progress
 from mission.scenario import Scenario
 
 log = logging.getLogger(__name__)
 
 
 ATTITUDE_MAX_SPEED = 2.0  # highest speed factor for attitude control over MAVLink
+ABORT_TIMEOUT_S = 15.0  # wall: putting external vehicles in Hold (or landing them) on abort
+AbortAction = Literal["hold", "land"]
 
 
 @dataclass(frozen=True)
@@ -44,6 +46,7 @@ class RunOptions:
     plots: bool = True
     progress: bool = True
     external_connections: tuple[str, ...] = ()
+    on_abort: AbortAction = "hold"  # external vehicles after a fault or Ctrl-C
 
 
 def speed_policy(
@@ -85,12 +88,13 @@ class ProgressLine:
         if now - self._last < self.min_interval:
             return
         self._last = now
-        err = np.nan_to_num(p.errors, nan=np.inf)
+        err = p.errors[np.isfinite(p.errors)]
         goal = "start" if p.phase == "approach" else "vertex"
-        text = (
-            f"{p.phase:<8} t={p.t:6.1f} s  to {goal}: max {np.max(err):5.2f} m, "
-            f"mean {np.mean(err):5.2f} m"
-        )
+        if err.size:
+            to_goal = f"max {np.max(err):5.2f} m, mean {np.mean(err):5.2f} m"
+        else:
+            to_goal = "unknown (no picture)"
+        text = f"{p.phase:<8} t={p.t:6.1f} s  to {goal}: {to_goal}"
         if self.tty:
             self.stream.write("\r" + text.ljust(self._width))
             self._width = len(text)
@@ -153,42 +157,105 @@ def truth_summary(backend: Backend) -> dict[int, tuple[float, bool, int]]:
     }
 
 
+@dataclass
+class _Flown:
+    """What a run leaves behind even when it ends early."""
+
+    mission: HuntMission | None = None
+    truth: dict[int, tuple[float, bool, int]] | None = None
+
+
+async def secure_vehicles(backend: Backend, options: RunOptions) -> None:
+    """After an abort: external vehicles are left in Hold (or landed, ``on_abort``), never
+    in Offboard without a stream. Processes this run started are stopped anyway."""
+    if options.mode != "external":
+        return
+    linked = [s for s, up in backend.linked().items() if up]
+    if options.on_abort == "land":
+        await backend.land_all(linked)
+        return
+    outcomes = await asyncio.gather(*(backend.vehicle_command(s, "hold") for s in linked))
+    for o in outcomes:
+        (log.info if o.accepted else log.error)("on abort: %s", o)
+
+
 async def _fly(
-    scenario: Scenario, options: RunOptions, on_progress: Callable[[Progress], None] | None
-) -> tuple[FlightResult, dict]:
+    scenario: Scenario,
+    options: RunOptions,
+    on_progress: Callable[[Progress], None] | None,
+    flown: _Flown,
+) -> None:
     backend = await open_backend(scenario, options)
     try:
-        result = await fly_hunt(
+        mission = flown.mission = HuntMission(
             scenario, backend, control=options.control, on_progress=on_progress
         )
-        truth = truth_summary(backend)
+        try:
+            await mission.takeoff()
+            await mission.fly_to_starts()
+            await mission.hunt()
+            await mission.land()
+        except MissionError as e:
+            mission.abort("fault", str(e), getattr(e, "sysid", None))
+            await asyncio.wait_for(secure_vehicles(backend, options), ABORT_TIMEOUT_S)
+            raise
+        except asyncio.CancelledError:
+            mission.abort("interrupted", "Ctrl-C")
+            await asyncio.wait_for(secure_vehicles(backend, options), ABORT_TIMEOUT_S)
+            raise
+        finally:
+            flown.truth = truth_summary(backend)
     finally:
         await backend.close()
-    return result, truth
 
 
 def write_outputs(
     scenario: Scenario, result: FlightResult, truth: dict, options: RunOptions, control: str
 ) -> dict[str, Any]:
-    """report.json, trajectories.csv and the plots into the output folder; the report."""
+    """report.json, trajectories.csv and the plots into the output folder; the report.
+
+    The report adds to :func:`build_report` how the run ended: ``outcome``
+    (captured, not_captured, aborted), ``faults`` (what, sysid, t, detail) and
+    ``picture_lost_s``. A run that ended before its first frame gets a report of
+    those alone.
+    """
     options.out_dir.mkdir(parents=True, exist_ok=True)
-    report = build_report(scenario, result.recording, wall_time_s=result.wall_time_s, truth=truth)
+    if len(result.recording):
+        report = build_report(
+            scenario, result.recording, wall_time_s=result.wall_time_s, truth=truth
+        )
+    else:
+        report = {"scenario": scenario.name, "captured": False, "wall_time_s": result.wall_time_s}
     report["control"] = control
     report["mode"] = options.mode
+    report["outcome"] = result.outcome
+    report["faults"] = [f.as_dict() for f in result.faults]
+    report["picture_lost_s"] = round(result.picture_lost_s, 3)
     write_report_json(report, options.out_dir / "report.json")
     write_trajectories_csv(result.recording, options.out_dir / "trajectories.csv")
-    if options.plots:
+    if options.plots and len(result.recording):
         plot_all(result.recording, scenario, report, options.out_dir)
     return report
 
 
 def execute_run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
-    """Fly the scenario and write report.json, trajectories.csv and the plots; the report."""
+    """Fly the scenario and write report.json, trajectories.csv and the plots; the report.
+
+    Every exit path writes them for what was flown: a fault or Ctrl-C re-raises
+    after the report (``outcome`` ``aborted``) is written.
+    """
     options.out_dir.mkdir(parents=True, exist_ok=True)
     line = ProgressLine() if options.progress else None
+    flown = _Flown()
+    control = options.control or scenario.control.mode
     try:
-        result, truth = asyncio.run(_fly(scenario, options, line))
+        asyncio.run(_fly(scenario, options, line, flown))
+    except (MissionError, KeyboardInterrupt):
+        if flown.mission is not None:
+            write_outputs(scenario, flown.mission.result(), flown.truth or {}, options, control)
+        raise
     finally:
         if line is not None:
             line.done()
-    return write_outputs(scenario, result, truth, options, options.control or scenario.control.mode)
+    assert flown.mission is not None
+    return write_outputs(scenario, flown.mission.result(), flown.truth or {}, options, control)

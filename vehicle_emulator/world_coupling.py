@@ -13,6 +13,7 @@ projection of GLOBAL_POSITION_INT); the formulas are :mod:`protocol.frames`'.
 from __future__ import annotations
 
 import logging
+from typing import Protocol
 
 import numpy as np
 
@@ -24,17 +25,31 @@ from .collision import check_collisions
 from .downwash import DEFAULT_PARAMS, DownwashParams, accumulate_exposure, downwash_magnitudes
 from .dynamics import STEP_S
 from .vehicle import VehicleModel
-from .world_link import WorldLink
+from .world_link import WorldView
 
 log = logging.getLogger(__name__)
 
 UPDATE_DIVIDER = 10  # 250 Hz / 10 = 25 Hz
 
 
+class TruthLink(Protocol):
+    """Where the coupling exchanges truth: the zenoh WorldLink in a vehicle process, an
+    in-memory world in the in-process backend."""
+
+    @property
+    def available(self) -> bool: ...
+
+    def snapshot(self) -> WorldView: ...
+
+    def publish(self, truth: VehicleTruth) -> None: ...
+
+
 class WorldCoupling:
+    """One vehicle's coupling to the shared world: downwash felt, contacts, truth published."""
+
     def __init__(
         self,
-        link: WorldLink,
+        link: TruthLink,
         sysid: int,
         home_en: tuple[float, float],
         downwash: DownwashParams = DEFAULT_PARAMS,

@@ -6,7 +6,8 @@ the vehicles reached their starts, to ``hunt_end_t``) count. Definitions:
 
 - vertex error of hunter i at frame k: ``|p_i(t_k) - v_i(t_k)|``, its position against the
   vertex it was assigned at that frame (NaN while it has none; NaN is never "within").
-- **captured**: at some frame every hunter is within ``capture.radius`` of its vertex, and
+- **captured**: at some frame every live hunter (``Recording.live``: its link up; at least
+  one) is within ``capture.radius`` of its vertex, and
   that has held at every frame for at least ``capture.hold_s``. The condition is checked at
   the recorded frames: a run of consecutive frames t_a .. t_b all within, t_b - t_a >= hold_s.
 - **capture_time_s** = t_b - hunt_start_t, the first time the hold condition had been
@@ -319,8 +320,13 @@ def compute_metrics(recording: Recording, scenario: Scenario) -> Metrics:
     times = recording.times[idx]
     positions = recording.positions[idx]
     errors = np.linalg.norm(positions - recording.vertices[idx], axis=2)  # (H, N)
+    # A hunter whose link is lost cannot hold a vertex: capture counts the live ones
+    # (and needs at least one).
+    live = recording.live[idx]
+    counted = np.where(live, errors, 0.0)
+    counted[~live.any(axis=1)] = np.nan
 
-    a, b = _capture(times, errors, scenario.capture.radius, scenario.capture.hold_s)
+    a, b = _capture(times, counted, scenario.capture.radius, scenario.capture.hold_s)
     captured = b is not None
     end = b if b is not None else times.size - 1
     lengths = path_lengths(positions[: end + 1])

@@ -101,6 +101,7 @@ class Recording:
         self._v = np.empty((cap, n, 3))
         self._vert = np.empty((cap, n, 3))
         self._target = np.empty((cap, 3))
+        self._live = np.empty((cap, n), dtype=bool)
         self._phases: list[str] = []
         self._modes: list[tuple[str, ...]] = []
 
@@ -114,9 +115,9 @@ class Recording:
 
     def _grow(self) -> None:
         cap = 2 * self._t.shape[0]
-        for name in ("_t", "_p", "_v", "_vert", "_target"):
+        for name in ("_t", "_p", "_v", "_vert", "_target", "_live"):
             old = getattr(self, name)
-            new = np.empty((cap, *old.shape[1:]))
+            new = np.empty((cap, *old.shape[1:]), dtype=old.dtype)
             new[: self._n] = old[: self._n]
             setattr(self, name, new)
 
@@ -129,10 +130,12 @@ class Recording:
         vertices: ArrayLike | None = None,
         modes: Sequence[str] | None = None,
         target: ArrayLike | None = None,
+        live: ArrayLike | None = None,
     ) -> None:
         """Add one frame. ``velocities``/``vertices`` (N, 3) and ``target`` (3,) default to NaN,
-        ``modes`` to empty strings. Raises ValueError for a wrong shape or a time earlier than the
-        previous frame's."""
+        ``modes`` to empty strings, ``live`` (N,) to all True (a hunter whose link is lost
+        is not live: capture does not wait for it). Raises ValueError for a wrong shape or
+        a time earlier than the previous frame's."""
         n = len(self.sysids)
         t = float(t)
         if not math.isfinite(t):
@@ -148,6 +151,9 @@ class Recording:
         mode_row = ("",) * n if modes is None else tuple(str(m) for m in modes)
         if len(mode_row) != n:
             raise ValueError(f"modes: expected {n} names, got {len(mode_row)}")
+        alive = np.ones(n, dtype=bool) if live is None else np.asarray(live, dtype=bool)
+        if alive.shape != (n,):
+            raise ValueError(f"live: expected shape ({n},), got {alive.shape}")
         if self._n == self._t.shape[0]:
             self._grow()
         i = self._n
@@ -156,6 +162,7 @@ class Recording:
         self._v[i] = v
         self._vert[i] = vert
         self._target[i] = tgt
+        self._live[i] = alive
         self._phases.append(str(phase))
         self._modes.append(mode_row)
         self._n += 1
@@ -189,6 +196,11 @@ class Recording:
     def times(self) -> np.ndarray:
         """(T,) simulation seconds."""
         return self._view(self._t)
+
+    @property
+    def live(self) -> np.ndarray:
+        """(T, N) bool: which hunters were flying on (link up) at each frame."""
+        return self._view(self._live)
 
     @property
     def positions(self) -> np.ndarray:

@@ -103,6 +103,32 @@ class PictureStatus:
     reason: str = ""  # why stale, for people
 
 
+FaultKind = Literal[
+    "vehicle_exited",  # a vehicle process died
+    "world_exited",  # the world process died
+    "link_lost",  # a vehicle's heartbeats stopped
+    "link_back",
+    "picture_lost",  # the target picture went stale
+    "picture_back",
+    "command_failed",  # a vehicle refused or did not do what a phase needed
+    "interrupted",  # the operator stopped the run (Ctrl-C)
+]
+
+
+@dataclass(frozen=True)
+class Fault:
+    """Something that went wrong during a run, for the report's ``faults`` list."""
+
+    what: FaultKind
+    t: float  # simulation s on the backend's clock
+    sysid: int | None = None  # the vehicle it concerns, if one
+    detail: str = ""
+
+    def as_dict(self) -> dict[str, object]:
+        t = round(self.t, 3)
+        return {"what": self.what, "sysid": self.sysid, "t": t, "detail": self.detail}
+
+
 class BackendUnsupported(RuntimeError):
     """The backend cannot do this (e.g. moving the target of a world it does not own)."""
 
@@ -123,8 +149,10 @@ class Backend(Protocol):
         """Let ``dt`` simulation seconds pass (MAVLink: paced to the vehicles' clock)."""
         ...
 
-    def check(self) -> None:
-        """Raise :class:`mission.errors.MissionError` if a part of the run has died."""
+    def check(self) -> list[Fault]:
+        """The faults of the run's own processes seen since the last call (a vehicle or
+        the world process exited). A run degrades on them, it does not stop: a dead
+        vehicle's link is then lost, a dead world's picture goes stale."""
         ...
 
     # ---- what the ground station sees --------------------------------------------------
@@ -222,6 +250,8 @@ __all__ = [
     "BackendEvent",
     "BackendUnsupported",
     "CommandOutcome",
+    "Fault",
+    "FaultKind",
     "LandedState",
     "PictureStatus",
     "RunMode",

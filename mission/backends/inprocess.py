@@ -28,6 +28,7 @@ from mission.backends.contract import (
     BackendEvent,
     BackendUnsupported,
     CommandOutcome,
+    Fault,
     LandedState,
     PictureStatus,
     VehicleCommand,
@@ -117,7 +118,7 @@ class InProcessBackend:
         params: Mapping[str, float] | None = None,
     ) -> None:
         self.world = LocalWorld(world)
-        self.homes = [tuple(map(float, h)) for h in homes]
+        self.homes = [(float(h[0]), float(h[1])) for h in homes]
         self.sysids = tuple(range(1, len(homes) + 1))
         self.vehicles: dict[int, VehicleModel] = {}
         self.couplings: dict[int, WorldCoupling] = {}
@@ -185,8 +186,9 @@ class InProcessBackend:
         self._events.append(BackendEvent(self._t, sysid, "statustext", f"[{name}] {text}"))
         self._last_said[sysid] = text
 
-    def check(self) -> None:
+    def check(self) -> list[Fault]:
         """Nothing can die in-process."""
+        return []
 
     # ---- what the GCS sees ------------------------------------------------------------
     def _enu(self, sysid: int, v: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
@@ -256,8 +258,8 @@ class InProcessBackend:
                 )
                 v.offboard_setpoint(sp)
             elif isinstance(cmd, AttitudeCommand):
-                q = tuple(float(c) for c in cmd.q_ned)
-                v.offboard_setpoint(AttitudeSetpoint(q, float(cmd.thrust)))
+                w, x, y, z = (float(c) for c in cmd.q_ned)
+                v.offboard_setpoint(AttitudeSetpoint((w, x, y, z), float(cmd.thrust)))
 
     async def takeoff_all(self, altitude: float, timeout: float = 30.0) -> None:
         for sysid, v in self.vehicles.items():

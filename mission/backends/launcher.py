@@ -54,6 +54,18 @@ class Child:
     proc: subprocess.Popen
     log_path: Path
     expected_exit: bool = False
+    instance: int | None = None  # a vehicle's PX4 instance (sysid - 1); None for the world
+    reported: bool = False  # its exit was handed out by Launcher.newly_exited
+
+    def exit_reason(self) -> str:
+        """``"<name> exited (code N): <its error line>"``, or the signal that killed it."""
+        rc = self.proc.returncode
+        if rc is not None and rc < 0:
+            try:
+                return f"{self.name} was killed by {signal.Signals(-rc).name}"
+            except ValueError:
+                return f"{self.name} was killed by signal {-rc}"
+        return f"{self.name} exited (code {rc}): {self.error_line() or 'no message'}"
 
     def error_line(self) -> str:
         """The child's own error message (an 'error:' line) or its last log line."""
@@ -98,7 +110,7 @@ class Launcher:
         """The children's zenoh flags: connect to this launcher's router."""
         return ZenohOptions(connect=(self.endpoint,)).to_argv() if self.endpoint else []
 
-    def _spawn(self, name: str, args: Sequence[str]) -> Child:
+    def _spawn(self, name: str, args: Sequence[str], instance: int | None = None) -> Child:
         path = self.log_dir / f"{name}.log"
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         with open(path, "wb") as err:
@@ -110,7 +122,7 @@ class Launcher:
                 env=env,
                 preexec_fn=_die_with_parent,
             )
-        child = Child(name, proc, path)
+        child = Child(name, proc, path, instance=instance)
         self.children.append(child)
         log.debug("started %s (pid %d)", name, proc.pid)
         return child
@@ -154,7 +166,7 @@ class Launcher:
         ]
         for name, value in (params or {}).items():
             args += ["--param", f"{name}={value}"]
-        return self._spawn(f"vehicle{instance}", args)
+        return self._spawn(f"vehicle{instance}", args, instance)
 
     # ---- watching -------------------------------------------------------------------------
     def check(self) -> None:
@@ -162,8 +174,16 @@ class Launcher:
         for child in self.children:
             rc = child.proc.poll()
             if rc is not None and not child.expected_exit:
-                why = child.error_line() or f"exit code {rc}"
-                raise LaunchError(f"{child.name} exited (code {rc}): {why}")
+                raise LaunchError(child.exit_reason())
+
+    def newly_exited(self) -> list[Child]:
+        """Children that exited when they should not have, each handed out once."""
+        out = []
+        for child in self.children:
+            if not child.reported and not child.expected_exit and child.proc.poll() is not None:
+                child.reported = True
+                out.append(child)
+        return out
 
     # ---- stopping -------------------------------------------------------------------------
     def stop(self) -> None:

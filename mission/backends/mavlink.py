@@ -43,12 +43,13 @@ from mission.backends.contract import (
     BackendEvent,
     BackendUnsupported,
     CommandOutcome,
+    Fault,
     PictureStatus,
     VehicleCommand,
     VehicleStatus,
 )
-from mission.backends.launcher import Launcher, LaunchError
-from mission.errors import RunFault, UserError, VehicleFault
+from mission.backends.launcher import Launcher
+from mission.errors import UserError, VehicleFault
 from protocol import keys
 from protocol.gcs_state import MoveTarget, encode_move_target
 from protocol.mavlink import mavlink
@@ -151,7 +152,10 @@ class MavlinkBackend:
         launcher: Launcher | None = None,
     ) -> MavlinkBackend:
         """Start the fleet, wait for every vehicle and the world's first target."""
-        await fleet.start()
+        try:
+            await fleet.start()
+        except FleetError as e:  # a GCS port in use, a bad address
+            raise UserError(str(e)) from None
         await _wait_connected(fleet, launcher)
         picture = Picture(session, arena, speed_factor=speed_factor)
         truth = TruthFeed(session, arena)
@@ -167,7 +171,8 @@ class MavlinkBackend:
         loop = asyncio.get_running_loop()
         end = loop.time() + PICTURE_TIMEOUT_S
         while self.picture_feed.snapshot().target() is None:
-            self.check()
+            if self.launcher is not None:
+                self.launcher.check()
             if loop.time() > end:
                 raise UserError(
                     f"the world published no target within {PICTURE_TIMEOUT_S:g} s"
@@ -229,12 +234,17 @@ class MavlinkBackend:
                 await slowest.next_state(timeout=max(dt, 0.05))
         self._next_wall = max(self._next_wall, loop.time() - dt / self.k)
 
-    def check(self) -> None:
-        if self.launcher is not None:
-            try:
-                self.launcher.check()
-            except LaunchError as e:
-                raise RunFault(str(e)) from None
+    def check(self) -> list[Fault]:
+        if self.launcher is None:
+            return []
+        faults = []
+        for child in self.launcher.newly_exited():
+            detail = child.exit_reason()
+            if child.instance is not None:
+                faults.append(Fault("vehicle_exited", self._now, child.instance + 1, detail))
+            else:
+                faults.append(Fault("world_exited", self._now, None, detail))
+        return faults
 
     # ---- the GCS's view --------------------------------------------------------------------
     def hunters(self) -> list[HunterState]:

@@ -42,7 +42,7 @@ async def test_link_loss_mid_hunt(tmp_path):
     vertices_before: dict[int, np.ndarray] = {}
 
     def on_progress(p) -> None:
-        if p.phase != "hunt":
+        if p.phase not in ("hunt", "captured"):  # fig7 is captured by 10 s and tracked on
             return
         if "stopped" not in marks and p.t > 10.0:
             vertices_before.update({s: o.copy() for s, o in strategy.vertex_offsets().items()})

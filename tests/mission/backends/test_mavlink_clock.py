@@ -23,7 +23,9 @@ class _NoEvents:
 
 class StandInFleet:
     def __init__(self, times: dict[int, float]) -> None:
-        self.states = {s: SimpleNamespace(connected=True, vehicle_time_s=t) for s, t in times.items()}
+        self.states = {
+            s: SimpleNamespace(connected=True, vehicle_time_s=t) for s, t in times.items()
+        }
 
     def events(self) -> _NoEvents:
         return _NoEvents()
