@@ -16,7 +16,7 @@ import asyncio
 import contextlib
 import logging
 import threading
-from collections.abc import Mapping, Sequence
+from collections.abc import Awaitable, Callable, Mapping, Sequence
 
 import numpy as np
 import zenoh
@@ -31,9 +31,11 @@ from gcs.fleet import (
     LandedStateChanged,
     LinkBack,
     LinkLost,
+    MavResult,
     ModeChanged,
     StatusText,
     VehicleHandle,
+    VehicleState,
     WaitTimeout,
 )
 from gcs.hunt.controller import AttitudeCommand, Command, PositionCommand
@@ -61,6 +63,13 @@ log = logging.getLogger(__name__)
 CONNECT_TIMEOUT_S = 30.0  # wall: processes start, sockets bind, first heartbeats
 PICTURE_TIMEOUT_S = 10.0  # wall: the world's first target
 FORCE_DISARM = 21196.0
+
+# Phase commands are resent until the vehicle's state shows them done, within a budget of
+# simulation seconds per kind (MAVSDK's 3 x 0.5 s gives up on a lossy radio link).
+COMMAND_BUDGET_S = {"arm": 20.0, "takeoff": 20.0, "offboard": 20.0, "land": 30.0}
+ENSURE_FIRST_WAIT_S = 1.5  # simulation s for the state to show a command; doubles, capped
+ENSURE_MAX_WAIT_S = 6.0
+RETRYABLE = (MavResult.TEMPORARILY_REJECTED, MavResult.IN_PROGRESS)
 
 # What the hunt needs of each vehicle's telemetry (Hz, simulation time), asked for with
 # SET_MESSAGE_INTERVAL at connect, as MAVSDK's set_rate_* does. PX4's onboard defaults
@@ -321,10 +330,47 @@ class MavlinkBackend:
                 v.set_attitude_target((float(q[0]), float(q[1]), float(q[2]), float(q[3])),
                                       cmd.thrust)
 
+    async def _ensure(
+        self,
+        v: VehicleHandle,
+        what: str,
+        send: Callable[[], Awaitable[object]],
+        done: Callable[[VehicleState], bool],
+    ) -> None:
+        """Send a command until the vehicle's state shows it done (a lossy link loses
+        commands and acks alike), with backoff, within ``COMMAND_BUDGET_S[what]``
+        simulation seconds. A final refusal (DENIED, UNSUPPORTED, ...) ends it at once."""
+        budget = COMMAND_BUDGET_S[what]
+        loop = asyncio.get_running_loop()
+        give_up = loop.time() + budget / self.k
+        wait, last = ENSURE_FIRST_WAIT_S, "no answer"
+        while not done(v.state):
+            try:
+                await send()
+            except CommandError as e:
+                if e.result is not None and e.result not in RETRYABLE:
+                    raise VehicleFault(v.sysid, f"{what}: {e}") from None
+                last = str(e)
+            try:
+                await v.wait_for(done, wait, what)
+                return
+            except WaitTimeout:
+                pass
+            if loop.time() >= give_up:
+                raise VehicleFault(
+                    v.sysid, f"{what} not seen within {budget:g} s (last: {last})"
+                )
+            wait = min(wait * 2.0, ENSURE_MAX_WAIT_S)
+
     async def takeoff_all(self, altitude: float, timeout: float = 60.0) -> None:
         async def one(v: VehicleHandle) -> None:
-            await v.arm()
-            await v.takeoff(altitude)
+            await self._ensure(v, "arm", v.arm, lambda s: s.armed)
+            await self._ensure(
+                v,
+                "takeoff",
+                lambda: v.takeoff(altitude),
+                lambda s: s.mode == FlightMode.TAKEOFF or s.in_air,
+            )
             # Vehicles boot in Hold and Takeoff -> Hold can pass between two 1 Hz heartbeats:
             # done is in the air, at altitude, and in Hold.
             await v.wait_in_air(True, timeout=timeout)
@@ -342,7 +388,13 @@ class MavlinkBackend:
         await _each(self.fleet, one, "takeoff")
 
     async def start_offboard_all(self) -> None:
-        await _each(self.fleet, lambda v: v.start_offboard(), "offboard")
+        async def one(v: VehicleHandle) -> None:
+            if v.state.connected:
+                await self._ensure(
+                    v, "offboard", v.start_offboard, lambda s: s.mode == FlightMode.OFFBOARD
+                )
+
+        await _each(self.fleet, one, "offboard")
 
     async def land_all(self, sysids: Sequence[int] | None = None, timeout: float = 60.0) -> None:
         chosen = set(self.sysids if sysids is None else sysids)
@@ -352,7 +404,9 @@ class MavlinkBackend:
                 return
             v.stop_setpoints()
             if v.state.armed and v.state.connected:
-                await v.land()
+                await self._ensure(
+                    v, "land", v.land, lambda s: s.mode == FlightMode.LAND or not s.armed
+                )
                 await v.wait_armed(False, timeout=timeout)
 
         await _each(self.fleet, one, "landing")
@@ -452,14 +506,23 @@ def _event_text(event: FleetEvent) -> tuple[str, str] | None:
     return None
 
 
-async def _each(fleet: Fleet, action, what: str) -> None:
-    """Run ``action`` on every vehicle at once; the first failure as a VehicleFault."""
+async def _each(
+    fleet: Fleet, action: Callable[[VehicleHandle], Awaitable[None]], what: str
+) -> None:
+    """Run ``action`` on every vehicle at once and let every one finish; the failures as
+    one VehicleFault (naming the first vehicle, listing all)."""
     results = await asyncio.gather(*(action(v) for v in fleet), return_exceptions=True)
+    failed: list[tuple[int, BaseException]] = []
     for v, r in zip(fleet, results, strict=True):
-        if isinstance(r, FleetError | TimeoutError):
-            raise VehicleFault(v.sysid, f"{what}: {r}") from r
-        if isinstance(r, BaseException):
+        if isinstance(r, VehicleFault):
+            failed.append((v.sysid, r))
+        elif isinstance(r, FleetError | TimeoutError):
+            failed.append((v.sysid, VehicleFault(v.sysid, f"{what}: {r}")))
+        elif isinstance(r, BaseException):
             raise r
+    if failed:
+        text = "; ".join(str(e) for _, e in failed)
+        raise VehicleFault(failed[0][0], text.removeprefix(f"vehicle {failed[0][0]}: "))
 
 
 async def _wait_connected(fleet: Fleet, launcher: Launcher | None) -> None:
