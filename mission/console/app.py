@@ -38,7 +38,7 @@ from mission.console.widgets import FleetTable, HuntPanel, MapView, hunt_text
 from mission.run import RunOptions
 from mission.scenario import Scenario
 
-REDRAW_HZ = 10.0
+REDRAW_HZ = 8.0  # the issue asks >= 5 Hz; each redraw costs the GCS loop a few ms
 
 
 class ConfirmScreen(ModalScreen[bool]):

@@ -124,18 +124,30 @@ class BrailleCanvas:
         return chr(BRAILLE_BASE + bits) if bits else " "
 
     def lines(self) -> list[Text]:
-        """One Rich Text per cell row, dots in the style last drawn into each cell."""
+        """One Rich Text per cell row, dots in the style last drawn into each cell (runs of
+        one style are one span: a terminal redraw costs per span)."""
         out = []
         for r in range(self.rows):
-            t = Text()
+            chars: list[str] = []
+            spans: list[tuple[int, int, str]] = []
+            run_style, run_start = "", 0
             for c in range(self.cols):
                 if (c, r) in self._labels:
                     ch, style = self._labels[(c, r)]
-                    t.append(ch, style)
                 elif self._bits[r][c]:
-                    t.append(chr(BRAILLE_BASE + self._bits[r][c]), self._style[r][c])
+                    ch, style = chr(BRAILLE_BASE + self._bits[r][c]), self._style[r][c]
                 else:
-                    t.append(" ")
+                    ch, style = " ", run_style  # a blank takes any style: no new span
+                if style != run_style:
+                    if run_style and c > run_start:
+                        spans.append((run_start, c, run_style))
+                    run_style, run_start = style, c
+                chars.append(ch)
+            if run_style and self.cols > run_start:
+                spans.append((run_start, self.cols, run_style))
+            t = Text("".join(chars))
+            for a, b, style in spans:
+                t.stylize(style, a, b)
             out.append(t)
         return out
 
@@ -148,21 +160,20 @@ def _tick(v: float) -> str:
     return str(int(round(v)) or 0)
 
 
-def with_axes(
+def axes_rows(
     canvas: BrailleCanvas, title: str, x_name: str, y_name: str, margin: int = 6
-) -> Text:
-    """The canvas framed by a title, y tick labels on the left and x tick labels below (m)."""
+) -> list[Text]:
+    """The canvas framed by a title, y tick labels on the left and x tick labels below (m),
+    one Text per terminal row."""
     (x0, x1), (y0, y1) = canvas.xlim, canvas.ylim
-    out = Text(f"{title}\n", style="bold")
-    rows = canvas.lines()
+    out = [Text(title, style="bold")]
     ticks = {0: y1, canvas.rows // 2: (y0 + y1) / 2, canvas.rows - 1: y0}
-    for r, line in enumerate(rows):
+    for r, line in enumerate(canvas.lines()):
         label = f"{_tick(ticks[r]):>{margin - 2}} " if r in ticks else " " * (margin - 1)
-        out.append(label, style="dim")
-        out.append("│", style="dim")
-        out.append_text(line)
-        out.append("\n")
-    out.append(" " * (margin - 1) + "└" + "─" * canvas.cols + "\n", style="dim")
+        row = Text(label + "│", style="dim")
+        row.append_text(line)
+        out.append(row)
+    out.append(Text(" " * (margin - 1) + "└" + "─" * canvas.cols, style="dim"))
     left, mid, right = _tick(x0), _tick((x0 + x1) / 2), _tick(x1)
     axis = [" "] * (canvas.cols + 1)
     for pos, s in ((0, left), ((canvas.cols - len(mid)) // 2, mid),
@@ -170,7 +181,13 @@ def with_axes(
         for i, ch in enumerate(s):
             if 0 <= pos + i < len(axis):
                 axis[pos + i] = ch
-    unit = f"{x_name} m, {y_name} up"
-    out.append(" " * margin + "".join(axis) + "\n", style="dim")
-    out.append(" " * margin + unit, style="dim")
+    out.append(Text(" " * margin + "".join(axis), style="dim"))
+    out.append(Text(" " * margin + f"{x_name} m, {y_name} up", style="dim"))
     return out
+
+
+def with_axes(
+    canvas: BrailleCanvas, title: str, x_name: str, y_name: str, margin: int = 6
+) -> Text:
+    """:func:`axes_rows` as one Text."""
+    return Text("\n").join(axes_rows(canvas, title, x_name, y_name, margin))

@@ -9,7 +9,7 @@ import numpy as np
 from rich.text import Text
 from textual.widgets import DataTable, Static
 
-from mission.console.canvas import BrailleCanvas, fit_limits, with_axes
+from mission.console.canvas import BrailleCanvas, axes_rows, fit_limits
 from mission.console.state import HuntInfo, MapData, VehicleRow
 from protocol.payloads import Obstacle
 
@@ -153,19 +153,17 @@ class MapView(Static):
         m = self.data
         aspect_side = (m.upper[2] - m.lower[2]) / max(m.upper[0] - m.lower[0], 1e-9)
         top, side = draw_map(m, cols, rows, max(min(rows, int(cols * aspect_side / 2) + 1), 4))
-        a = with_axes(top, "top view (x east, y north)", "x", "y", margin).split("\n")
-        b = with_axes(side, "side view (x east, z up)", "x", "z", margin).split("\n")
-        out = Text()
+        a = axes_rows(top, "top view (x east, y north)", "x", "y", margin)
+        b = axes_rows(side, "side view (x east, z up)", "x", "z", margin)
+        width_a = cols + margin + 2
+        rows = []
         for i in range(max(len(a), len(b))):
-            la = a[i] if i < len(a) else Text("")
-            lb = b[i] if i < len(b) else Text("")
-            la.pad_right(cols + margin + 2 - la.cell_len)
-            out.append_text(la)
-            out.append(" ")
-            out.append_text(lb)
-            if i + 1 < max(len(a), len(b)):
-                out.append("\n")
-        return out
+            row = a[i].copy() if i < len(a) else Text("")
+            row.pad_right(width_a - row.cell_len)
+            if i < len(b):
+                row.append_text(b[i])
+            rows.append(row)
+        return Text("\n").join(rows)
 
 
 def hunt_text(h: HuntInfo) -> Text:

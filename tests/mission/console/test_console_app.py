@@ -22,9 +22,8 @@ async def test_start_flies_fig5_to_captured_then_land_all_disarms(tmp_path):
         assert app.session.phase == "idle"
         assert [_cell(app, s, "armed") for s in (1, 2, 3, 4)] == ["no"] * 4
         await type_command(pilot, "start", keys=True)
-        await wait_for(pilot, lambda: app.session.phase == "captured" and not app.session.busy,
-                       60, "captured")
-        await pilot.pause(0.2)
+        await wait_for(pilot, lambda: app.session.phase == "captured" and not app.session.busy
+                       and app.last_view.hunt.phase == "captured", 60, "captured, shown")
         panel = str(app.query_one(HuntPanel).content)
         assert "captured" in panel.split("\n")[0]
         view = app.last_view
@@ -39,8 +38,9 @@ async def test_start_flies_fig5_to_captured_then_land_all_disarms(tmp_path):
         assert any(line.strip().endswith("vehicle 3: hold -> ACCEPTED") for line in lines)
 
         await type_command(pilot, "land all")
-        await wait_for(pilot, lambda: app.session.phase == "landed", 60, "landed")
-        await pilot.pause(0.2)
+        await wait_for(pilot, lambda: app.session.phase == "landed"
+                       and app.last_view.hunt.phase == "landed", 60, "landed, shown")
+        await pilot.pause(0.2)  # the table too
         assert [_cell(app, s, "armed") for s in (1, 2, 3, 4)] == ["no"] * 4
         assert [_cell(app, s, "landed") for s in (1, 2, 3, 4)] == ["on_ground"] * 4
         assert sum("land -> ACCEPTED" in line for line in log_lines(app)) == 4

@@ -1,0 +1,65 @@
+"""The console against real vehicle processes (SITL: router, world and one emulated PX4 per
+hunter over MAVLink/UDP and zenoh on 127.0.0.1): `start` flies fig5 to capture, `land all`
+lands them disarmed, `target` moves the world's target, quitting leaves no process behind
+and writes the run folder."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from mission.console.app import ConsoleApp
+from mission.console.widgets import FleetTable
+from mission.run import RunOptions
+from mission.scenario import find_scenario, load_scenario
+from tests.mission.console.conftest import SIZE, log_lines, type_command, wait_for
+
+pytestmark = pytest.mark.timeout(240)
+
+
+async def test_sitl_console_start_captures_fig5_then_land_all(tmp_path):
+    scenario = load_scenario(find_scenario("fig5"))  # speed 4, as the scenario has
+    app = ConsoleApp(scenario, RunOptions(out_dir=tmp_path, mode="sitl", plots=False))
+    async with app.run_test(size=SIZE) as pilot:
+        await wait_for(pilot, lambda: app.ready.is_set() or not app.is_running, 60, "vehicles")
+        assert app.ready.is_set(), log_lines(app)
+        launcher = app.session.backend.inner.launcher
+        children = [c.proc for c in launcher.children]
+        assert len(children) >= 5  # world + 4 vehicles
+        await wait_for(pilot, lambda: app.last_view is not None
+                       and all(r.link == "ok" and r.position is not None
+                               for r in app.last_view.rows), 30, "telemetry")
+        assert app.session.phase == "idle"
+        assert {r.mode for r in app.last_view.rows} == {"Hold"}
+
+        await type_command(pilot, "start")
+        await wait_for(pilot, lambda: app.session.phase == "captured" and not app.session.busy
+                       and app.last_view.hunt.phase == "captured", 150, "captured, shown")
+        view = app.last_view
+        assert view.hunt.within == 4, view.hunt
+        assert view.hunt.captured_in_s is not None and view.hunt.captured_in_s < 40.0
+        assert 20.0 < view.hunt.path_m < 45.0
+        assert any("captured in" in x for x in log_lines(app))
+
+        await type_command(pilot, "land all")
+        await wait_for(pilot, lambda: app.session.phase == "landed"
+                       and app.last_view.hunt.phase == "landed", 90, "landed, shown")
+        await pilot.pause(0.3)
+        table = app.query_one(FleetTable)
+        assert [str(table.get_cell(str(s), "armed")) for s in (1, 2, 3, 4)] == ["no"] * 4
+        assert sum("land -> ACCEPTED" in x for x in log_lines(app)) == 4
+
+        # the simulated world moves its static target on the operator's word (over zenoh)
+        await type_command(pilot, "target 1,2,7")
+        await wait_for(pilot, lambda: app.last_view.map.target is not None and
+                       max(abs(a - b) for a, b in zip(app.last_view.map.target, (1, 2, 7),
+                                                      strict=True)) < 1e-6, 10, "target moved")
+
+        await type_command(pilot, "quit")
+        await wait_for(pilot, lambda: app.session.closed, 60, "closed")
+    assert all(p.poll() is not None for p in children), "a process was left behind"
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert report["captured"] is True and report["mode"] == "sitl"
+    assert (tmp_path / "trajectories.csv").exists()
+    assert list((tmp_path / "tlogs").glob("*.tlog"))
