@@ -37,6 +37,8 @@ class FleetConfig:
     statustext_history: int = 20
     # msg id -> simulation Hz (0 stops the stream), sent with SET_MESSAGE_INTERVAL on connect.
     message_rates: tuple[tuple[int, float], ...] = ()
+    # MAVLink 2 signing key (32 bytes): sign every frame, accept only good signatures.
+    signing_key: bytes | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         if not 1 <= self.gcs_sysid <= 255:
@@ -55,5 +57,9 @@ class FleetConfig:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be positive, got {v}")
+        if self.signing_key is not None and (
+            len(self.signing_key) != 32 or self.signing_key == bytes(32)
+        ):
+            raise ValueError("signing_key must be 32 bytes, not all zero")
         if self.command_tries < 1:
             raise ValueError(f"command_tries must be >= 1, got {self.command_tries}")

@@ -75,7 +75,10 @@ class Fleet:
     connections: sysid -> "udpin://host:port" | "udpout://host:port" (or a sequence,
     taken as sysids 1..n). count: SITL instances first_instance .. first_instance+count-1
     (sysid = instance + 1), listening on ``udpin://host:14540+i``; host 127.0.0.1 by
-    default, 0.0.0.0 for vehicles on other machines.
+    default, 0.0.0.0 for vehicles on other machines. signing_key: 32 bytes of MAVLink 2
+    signing key; every frame sent is signed with it and only frames signed with it
+    (and fresh: no replays) are accepted. Vehicles need the same key (emulator:
+    ``--signing-key FILE``; PX4: SETUP_SIGNING over USB). MAVSDK cannot sign.
     """
 
     def __init__(
@@ -98,6 +101,7 @@ class Fleet:
         command_tries: int = 3,
         statustext_history: int = 20,
         message_rates: Mapping[int, float] | None = None,
+        signing_key: bytes | None = None,
     ) -> None:
         self.config = FleetConfig(
             origin=origin or GeoOrigin(*DEFAULT_ORIGIN),
@@ -113,6 +117,7 @@ class Fleet:
             command_tries=command_tries,
             statustext_history=statustext_history,
             message_rates=tuple((message_rates or {}).items()),
+            signing_key=signing_key,
         )
         specs = _resolve(connections, count, first_instance, host)
         if gcs_sysid in specs:

@@ -5,6 +5,12 @@ parse (robust parsing, the parser buffer reset per datagram so a bad datagram
 never corrupts the next). Only frames from the expected system id are passed
 on: with PX4's port layout one socket can receive other vehicles' traffic.
 Every frame passed on or sent is appended to the link's tlog, if any.
+
+With a signing key (MAVLink 2 signing, :mod:`protocol.mavsign`) every frame
+sent is signed, and only frames with a good signature and a fresh timestamp
+are passed on; unsigned ones are dropped and counted (``stats["unsigned"]``),
+except RADIO_STATUS, which radios inject unsigned (PX4 allows it too).
+Wrongly signed frames and replays are dropped whatever their type.
 """
 
 from __future__ import annotations
@@ -15,6 +21,7 @@ from collections import Counter
 from collections.abc import Callable
 
 from protocol.mavlink import MAVLinkMessage, mavlink
+from protocol.mavsign import SignatureChecker, enable_outgoing, prepare_send
 
 from .connection import ConnectionSpec
 from .errors import EndpointError
@@ -23,6 +30,7 @@ from .tlog import TlogWriter
 log = logging.getLogger(__name__)
 M = mavlink
 Address = tuple[str, int]
+UNSIGNED_ALLOWED = frozenset({M.MAVLINK_MSG_ID_RADIO_STATUS})
 
 
 class MavlinkLink(asyncio.DatagramProtocol):
@@ -37,6 +45,8 @@ class MavlinkLink(asyncio.DatagramProtocol):
         gcs_sysid: int,
         gcs_compid: int,
         tlog: TlogWriter | None = None,
+        signing_key: bytes | None = None,
+        link_id: int = 0,
     ) -> None:
         self.spec = spec
         self.sysid = sysid
@@ -45,6 +55,12 @@ class MavlinkLink(asyncio.DatagramProtocol):
         self.stats: Counter[str] = Counter()
         self._mav = M.MAVLink(None, srcSystem=gcs_sysid, srcComponent=gcs_compid)
         self._mav.robust_parsing = True
+        # Parsing and packing apart: the packer signs, the parser leaves checks to _checker.
+        self._packer = M.MAVLink(None, srcSystem=gcs_sysid, srcComponent=gcs_compid)
+        self._checker: SignatureChecker | None = None
+        if signing_key is not None:
+            enable_outgoing(self._packer, signing_key, link_id)
+            self._checker = SignatureChecker(signing_key)
         self._transport: asyncio.DatagramTransport | None = None
         self._closed: asyncio.Future[None] | None = None
         # udpin learns the vehicle's address from its frames; udpout knows it.
@@ -101,6 +117,20 @@ class MavlinkLink(asyncio.DatagramProtocol):
             if msg.get_srcSystem() != self.sysid:
                 self.stats["foreign"] += 1
                 continue
+            if self._checker is not None:
+                verdict = self._checker.check(
+                    msg.get_msgbuf(), msg.get_srcSystem(), msg.get_srcComponent()
+                )
+                if verdict == "unsigned" and msg.get_msgId() in UNSIGNED_ALLOWED:
+                    verdict = "ok"
+                if verdict != "ok":
+                    self.stats[verdict] += 1
+                    if self.stats[verdict] == 1:
+                        log.warning(
+                            "vehicle %d: dropped a %s frame (%s); further ones are counted",
+                            self.sysid, verdict, msg.get_type(),
+                        )
+                    continue
             self.stats["rx"] += 1
             if self.spec.mode == "udpin":
                 self.remote = addr
@@ -141,7 +171,8 @@ class MavlinkLink(asyncio.DatagramProtocol):
         if self._transport is None or self.remote is None:
             self.stats["tx_dropped"] += 1
             return False
-        mav = self._mav
+        mav = self._packer
+        prepare_send(mav)
         buf = msg.pack(mav)
         mav.seq = (mav.seq + 1) % 256
         if self.spec.mode == "udpout":

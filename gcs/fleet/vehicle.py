@@ -79,6 +79,7 @@ class VehicleHandle:
             self._on_message,
             gcs_sysid=config.gcs_sysid,
             gcs_compid=config.gcs_compid,
+            signing_key=config.signing_key,
         )
         self._watch = LinkWatch(clock.wall(config.link_timeout_s), self._lost, self._back)
         self.commands = CommandClient(
