@@ -12,6 +12,7 @@ from collections import deque
 from collections.abc import Callable
 
 from protocol.mavlink import mavlink, mavutil
+from protocol.mavsign import now_timestamp
 
 M = mavlink
 
@@ -22,13 +23,22 @@ class MavClient:
     exactly the frames a test waits for); ``wait`` consumes what it queued, in order."""
 
     def __init__(
-        self, port: int, sysid: int = 1, source_system: int = 245, source_component: int = 190
+        self,
+        port: int,
+        sysid: int = 1,
+        source_system: int = 245,
+        source_component: int = 190,
+        signing_key: bytes | None = None,
+        link_id: int = 0,
     ) -> None:
         self.conn = mavutil.mavlink_connection(
             f"udpin:127.0.0.1:{port}",
             source_system=source_system,
             source_component=source_component,
         )
+        if signing_key is not None:
+            # pymavlink signs what it sends and drops what is not signed with the key.
+            self.conn.setup_signing(signing_key, sign_outgoing=True, link_id=link_id)
         self.sysid = sysid
         self.lock = threading.Lock()
         self.last: dict[str, object] = {}
@@ -175,3 +185,65 @@ def velocity_target(
 
 def attitude_target(sysid: int, q: tuple[float, float, float, float], thrust: float):
     return M.MAVLink_set_attitude_target_message(0, sysid, 1, 0b0000_0111, list(q), 0, 0, 0, thrust)
+
+
+def pack_frame(
+    msg,
+    src_system: int = 245,
+    src_component: int = 190,
+    *,
+    key: bytes | None = None,
+    link_id: int = 0,
+    timestamp: int | None = None,
+    mavlink1: bool = False,
+    seq: int = 0,
+) -> bytes:
+    """One raw frame of ``msg`` as a given sender, signed with ``key`` if given (at
+    ``timestamp``, default now), or as MAVLink 1: for rogue, replay and fuzz tests."""
+    mav = M.MAVLink(None, srcSystem=src_system, srcComponent=src_component)
+    mav.seq = seq & 0xFF
+    if key is not None:
+        mav.signing.secret_key = key
+        mav.signing.sign_outgoing = True
+        mav.signing.link_id = link_id
+        mav.signing.timestamp = now_timestamp() if timestamp is None else timestamp
+    return bytes(msg.pack(mav, force_mavlink1=mavlink1))
+
+
+class RawPeer:
+    """A bare UDP socket on 127.0.0.1 (ephemeral port) that sends raw datagrams to a
+    vehicle port and counts what comes back: a rogue or fuzzing client."""
+
+    def __init__(self, port: int, rcvbuf: int = 4 << 20) -> None:
+        import socket
+
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf)
+        self.sock.bind(("127.0.0.1", 0))
+        self.dest = ("127.0.0.1", port)
+        self.bytes_out = 0
+        self.bytes_in = 0
+        self.parser = M.MAVLink(None)
+        self.parser.robust_parsing = True
+
+    def send(self, data: bytes, port: int | None = None) -> None:
+        self.sock.sendto(data, self.dest if port is None else ("127.0.0.1", port))
+        self.bytes_out += len(data)
+
+    def recv_all(self, timeout: float) -> list:
+        """Messages of every datagram arriving within the next ``timeout`` s."""
+        import select
+
+        out: list = []
+        deadline = time.monotonic() + timeout
+        while (left := deadline - time.monotonic()) > 0:
+            ready, _, _ = select.select([self.sock], [], [], left)
+            if not ready:
+                break
+            data, _ = self.sock.recvfrom(65535)
+            self.bytes_in += len(data)
+            out += [m for m in (self.parser.parse_buffer(data) or []) if m.get_type() != "BAD_DATA"]
+        return out
+
+    def close(self) -> None:
+        self.sock.close()

@@ -8,6 +8,7 @@ import sys
 
 from protocol.constants import check_speed_factor
 from protocol.geodesy import parse_origin
+from protocol.mavsign import SigningKeyError, load_key_file
 from protocol.px4 import DEFAULT_ORIGIN
 from protocol.zenoh_session import ZenohConfigError, ZenohOptions, add_zenoh_arguments
 
@@ -71,6 +72,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bind", default="127.0.0.1", help="local address of both links")
     p.add_argument("--remote-host", default="127.0.0.1", help="where the links send first")
     p.add_argument(
+        "--signing-key",
+        metavar="FILE",
+        help="MAVLink 2 signing key (32 raw bytes or 64 hex characters): sign what is sent, "
+        "accept only frames signed with it (PX4's rule; default: no signing)",
+    )
+    p.add_argument(
         "--arena",
         default="default",
         help="zenoh arena: simulation truth under hunt/<arena>/ (downwash, collisions)",
@@ -109,6 +116,12 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"--param {assignment}: {e}")
         name = assignment.partition("=")[0].strip()
         params[name] = store[name]
+    key = None
+    if args.signing_key:
+        try:
+            key = load_key_file(args.signing_key)
+        except SigningKeyError as e:
+            parser.error(f"--signing-key {e}")
     cfg = VehicleConfig(
         instance=args.instance,
         home_en=args.home,
@@ -116,6 +129,7 @@ def main(argv: list[str] | None = None) -> int:
         bind_host=args.bind,
         remote_host=args.remote_host,
         params=params,
+        signing_key=key,
     )
     if args.origin is not None:
         cfg.origin = args.origin

@@ -10,11 +10,12 @@ from __future__ import annotations
 import logging
 import math
 import socket
+import time
 from collections import Counter
-from dataclasses import dataclass, field
 
 from protocol.geodesy import GeoOrigin
-from protocol.mavlink import mavlink
+from protocol.mavlink import MAVLinkMessage, mavlink
+from protocol.mavsign import enable_outgoing, prepare_send
 from protocol.px4 import decode_custom_mode
 
 from . import commander as cmdr
@@ -22,6 +23,7 @@ from .control import AttitudeSetpoint, RatesSetpoint, TrajectorySetpoint
 from .mission import MissionProtocol
 from .params import ParamError, decode_bytewise, encode_bytewise
 from .rotation import q_normalized, q_to_euler
+from .signing import VehicleSigning
 from .telemetry import MAVLINK_MSG_ID_PROTOCOL_VERSION, StreamTable, TelemetryBuilder
 from .vehicle import VehicleModel
 
@@ -68,62 +70,160 @@ _POSITION_COMMANDS = (M.MAV_CMD_DO_REPOSITION, M.MAV_CMD_NAV_TAKEOFF)
 # Sent when asked (REQUEST_MESSAGE), never streamed: PX4 has no stream for these.
 _ON_REQUEST_ONLY = (M.MAVLINK_MSG_ID_AUTOPILOT_VERSION, MAVLINK_MSG_ID_PROTOCOL_VERSION)
 
+SUMMARY_INTERVAL_S = 10.0  # wall s between a link's "dropped ..." summary lines
+# What Link.drop counts (and the summary line sums up).
+DROP_KINDS = (
+    "bad_frame",
+    "unknown_msg",
+    "unsigned",
+    "bad_signature",
+    "replay",
+    "stale",
+    "streams_full",
+    "foreign",
+    "rejected",
+    "handler_error",
+    "rate_limited",
+    "param_refused",
+)
+PARAM_LIST_HOLDOFF_S = 5.0  # wall s: a peer's repeated PARAM_REQUEST_LIST is answered once
+PARAM_LIST_MAX_PEERS = 4  # full lists per link per holdoff, whoever asks
+# A GCS or companion says hello with a HEARTBEAT of one of these types.
+_CLIENT_TYPES = (M.MAV_TYPE_GCS, M.MAV_TYPE_ONBOARD_CONTROLLER)
+
 
 class Rejected(ValueError):
     """An input that is well formed MAVLink but must not be applied."""
 
 
-@dataclass
 class Link:
-    """One UDP MAVLink link of the vehicle."""
+    """One UDP MAVLink link of the vehicle.
 
-    name: str
-    sock: socket.socket
-    remote: tuple[str, int]
-    sysid: int
-    streams: StreamTable
-    compid: int = M.MAV_COMP_ID_AUTOPILOT1
-    stats: Counter = field(default_factory=Counter)
+    Telemetry goes to ``remote``: the address of the last valid frame addressed to
+    this vehicle (see :meth:`MessageHandler.handle`), never merely the last datagram,
+    so garbage or frames for another system cannot pull it away. Replies to a
+    request go to whoever asked (``reply_to`` while a frame is being handled).
+    With signing on, only frames with a good signature count at all.
+    Malformed and refused frames are counted in ``stats``; the first of each kind
+    logs one line, later ones are summed up every ``SUMMARY_INTERVAL_S``.
+    """
 
-    def __post_init__(self) -> None:
+    def __init__(
+        self,
+        name: str,
+        sock: socket.socket,
+        remote: tuple[str, int],
+        sysid: int,
+        streams: StreamTable,
+        compid: int = M.MAV_COMP_ID_AUTOPILOT1,
+        *,
+        signing: VehicleSigning | None = None,
+        link_id: int = 0,
+    ) -> None:
+        self.name = name
+        self.sock = sock
+        self.remote = remote
+        self.sysid = sysid
+        self.streams = streams
+        self.compid = compid
+        self.stats: Counter = Counter()
+        self.bytes_in = 0
+        self.bytes_out = 0
+        self.reply_to: tuple[str, int] | None = None
+        self.signing = signing or VehicleSigning()
+        self.link_id = link_id
         self.mav = M.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)
         self.mav.robust_parsing = True
         self._parser = M.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)
         self._parser.robust_parsing = True
+        self._logged: set[str] = set()
+        self._summary_at = time.monotonic() + SUMMARY_INTERVAL_S
+        self._summarized: Counter = Counter()
+        self.signing.on_key(lambda key: enable_outgoing(self.mav, key, self.link_id))
 
-    def send(self, msg: M.MAVLink_message) -> None:
+    def send(self, msg: MAVLinkMessage) -> None:
+        prepare_send(self.mav)
         buf = msg.pack(self.mav)
         self.mav.seq = (self.mav.seq + 1) % 256  # pack() alone leaves the sequence at 0
         try:
-            self.sock.sendto(buf, self.remote)
+            self.sock.sendto(buf, self.reply_to or self.remote)
             self.stats["tx"] += 1
+            self.bytes_out += len(buf)
         except OSError:
             # Nobody listening yet (ICMP port unreachable) or buffer full: UDP drops.
             self.stats["tx_error"] += 1
 
-    def parse(self, data: bytes, addr: tuple[str, int]) -> list[M.MAVLink_message]:
-        """Frames of one datagram; a datagram never carries over into the next."""
+    def retarget(self, addr: tuple[str, int]) -> None:
+        if addr != self.remote:
+            if self.stats["retarget"] < 3:  # a handful of lines; the count says the rest
+                log.info("%s link: telemetry now to %s:%d", self.name, *addr)
+            self.stats["retarget"] += 1
+            self.remote = addr
+
+    def drop(self, kind: str, detail: str = "") -> None:
+        """Count one refused or malformed frame; the first of its kind logs one line."""
+        self.stats[kind] += 1
+        if kind not in self._logged:
+            self._logged.add(kind)
+            log.warning(
+                "%s link: dropped a frame (%s%s); further ones are counted",
+                self.name,
+                kind,
+                f": {detail}" if detail else "",
+            )
+
+    def summarize(self, now: float | None = None) -> None:
+        """Every SUMMARY_INTERVAL_S: one line with what was dropped since the last one."""
+        now = time.monotonic() if now is None else now
+        if now < self._summary_at:
+            return
+        self._summary_at = now + SUMMARY_INTERVAL_S
+        new = {k: self.stats[k] - self._summarized[k] for k in DROP_KINDS if self.stats[k]}
+        new = {k: n for k, n in new.items() if n > 0}
+        if new:
+            log.warning(
+                "%s link: dropped in the last %.0f s: %s",
+                self.name,
+                SUMMARY_INTERVAL_S,
+                ", ".join(f"{k} {n}" for k, n in sorted(new.items())),
+            )
+            self._summarized.update(new)
+
+    def parse(self, data: bytes, addr: tuple[str, int]) -> list[MAVLinkMessage]:
+        """Admitted frames of one datagram (a datagram never carries over into the next).
+
+        Parsing never re-targets the link: the handler does, for a frame addressed here.
+        """
+        self.bytes_in += len(data)
         try:
             msgs = self._parser.parse_buffer(data) or []
-        except Exception:  # pymavlink raises on some malformed frames despite robust parsing
+        except Exception as e:  # pymavlink raises on some malformed frames despite robust parsing
             msgs = []
-            self.stats["bad_frame"] += 1
+            self.drop("bad_frame", type(e).__name__)
         p = self._parser
+        partial = len(p.buf) > p.buf_index
         p.buf = bytearray()
         p.buf_index = 0
         p.expected_length = M.HEADER_LEN_V1 + 2
-        if not msgs and data:
-            self.stats["bad_frame"] += 1  # e.g. a truncated frame: pymavlink reports nothing
+        p.have_prefix_error = False
+        if partial or (not msgs and data):
+            self.drop("bad_frame", "truncated")  # pymavlink reports nothing for these
         good = []
         for m in msgs:
             t = m.get_type()
-            if t == "BAD_DATA" or t.startswith("UNKNOWN"):
-                self.stats["bad_frame" if t == "BAD_DATA" else "unknown_msg"] += 1
+            if t == "BAD_DATA":
+                self.drop("bad_frame", str(getattr(m, "reason", ""))[:60])
                 continue
+            if t.startswith("UNKNOWN"):
+                self.drop("unknown_msg", t)
+                continue
+            verdict = self.signing.admit(m)
+            if verdict not in ("open", "ok", "unsigned_allowed"):
+                self.drop(verdict, f"{t} from {m.get_srcSystem()}/{m.get_srcComponent()}")
+                continue
+            m._uav_authenticated = verdict != "unsigned_allowed"
             good.append(m)
-        if good:
-            self.remote = addr
-            self.stats["rx"] += len(good)
+        self.stats["rx"] += len(good)
         return good
 
 
@@ -146,8 +246,13 @@ class MessageHandler:
         self.compid = M.MAV_COMP_ID_AUTOPILOT1
         self.rejected: Counter = Counter()
         self.links: list[Link] = []  # all of the vehicle's links (set by the process)
+        self._param_lists: dict[str, dict[tuple[str, int], float]] = {}  # link -> peer -> wall s
         self.missions = MissionProtocol(
-            self._latlon_to_local, origin.alt_m, vehicle.commander.mission, vehicle.commander.say
+            self._latlon_to_local,
+            origin.alt_m,
+            vehicle.commander.mission,
+            vehicle.commander.say,
+            fence=vehicle.commander.geofence,
         )
 
     def _latlon_to_local(self, lat: float, lon: float) -> tuple[float, float]:
@@ -155,25 +260,61 @@ class MessageHandler:
         return north - self.home_en[1], east - self.home_en[0]
 
     # -- entry point --
-    def handle(self, link: Link, msg: M.MAVLink_message) -> None:
-        t = msg.get_type()
-        fn = getattr(self, "on_" + t.lower(), None)
-        if fn is None:
-            return
-        if not self._for_us(msg):
-            return
-        try:
-            fn(link, msg)
-        except Rejected as e:
-            self.rejected[t] += 1
-            link.stats["rejected"] += 1
-            log.debug("rejected %s: %s", t, e)
-        except Exception:  # never let one message take the vehicle down
-            self.rejected[t] += 1
-            link.stats["handler_error"] += 1
-            log.exception("error handling %s", t)
+    def handle(
+        self, link: Link, msg: MAVLinkMessage, addr: tuple[str, int] | None = None
+    ) -> None:
+        """Apply one admitted frame; ``addr`` is its sender.
 
-    def _for_us(self, msg: M.MAVLink_message) -> bool:
+        A valid frame addressed to this vehicle (target system 0 or ours, for messages
+        with a target; a HEARTBEAT from a GCS or companion) that was not refused moves
+        the link's telemetry to its sender. Nothing else does: not garbage, not a frame
+        for another system, not a rejected one, not one let through unsigned.
+        """
+        t = msg.get_type()
+        if msg.get_srcSystem() == self.sysid or not self._for_us(msg):
+            link.stats["foreign"] += 1  # normal on a shared network: counted, not logged
+            return
+        fn = getattr(self, "on_" + t.lower(), None)
+        ok = True
+        if fn is not None:
+            link.reply_to = addr
+            try:
+                fn(link, msg)
+            except Rejected as e:
+                ok = False
+                self.rejected[t] += 1
+                link.stats["rejected"] += 1
+                log.debug("rejected %s: %s", t, e)
+            except Exception as e:  # never let one message take the vehicle down
+                ok = False
+                self.rejected[t] += 1
+                link.drop("handler_error", f"{t}: {type(e).__name__}: {e}")
+                log.debug("error handling %s", t, exc_info=True)
+            finally:
+                link.reply_to = None
+        if ok and addr is not None and getattr(msg, "_uav_authenticated", True):
+            if self._addressed(msg):
+                link.retarget(addr)
+
+    def _addressed(self, msg: MAVLinkMessage) -> bool:
+        if getattr(msg, "target_system", None) is not None:
+            return True  # _for_us: 0 or our sysid
+        if msg.get_msgId() == M.MAVLINK_MSG_ID_HEARTBEAT:
+            return msg.type in _CLIENT_TYPES and msg.autopilot == M.MAV_AUTOPILOT_INVALID
+        return False
+
+    def on_setup_signing(self, link: Link, m) -> None:
+        outcome = link.signing.setup_signing(link.name, m, self.sysid)
+        if outcome != "accepted":
+            raise Rejected(f"SETUP_SIGNING {outcome}")
+        log.warning(
+            "%s link: signing key set by SETUP_SIGNING from %d/%d; unsigned frames are now refused",
+            link.name,
+            m.get_srcSystem(),
+            m.get_srcComponent(),
+        )
+
+    def _for_us(self, msg: MAVLinkMessage) -> bool:
         ts = getattr(msg, "target_system", None)
         if ts is not None and ts not in (0, self.sysid):
             return False
@@ -233,7 +374,7 @@ class MessageHandler:
             raise Rejected(f"mission item {m.seq} does not exist")
 
     # -- parameters --
-    def _param_value(self, name: str) -> M.MAVLink_message:
+    def _param_value(self, name: str) -> MAVLinkMessage:
         p = self.v.params
         spec = p.spec(name)
         return M.MAVLink_param_value_message(
@@ -241,6 +382,18 @@ class MessageHandler:
         )
 
     def on_param_request_list(self, link: Link, m) -> None:
+        # ~115 PARAM_VALUEs answer one ~20-byte request: a repeated request from the same
+        # peer within PARAM_LIST_HOLDOFF_S is dropped, and a link sends at most
+        # PARAM_LIST_MAX_PEERS lists per holdoff, so a flood cannot amplify.
+        peer = link.reply_to or link.remote
+        now = time.monotonic()
+        recent = self._param_lists.setdefault(link.name, {})
+        for k in [k for k, t0 in recent.items() if now - t0 >= PARAM_LIST_HOLDOFF_S]:
+            del recent[k]
+        if peer in recent or len(recent) >= PARAM_LIST_MAX_PEERS:
+            link.drop("rate_limited", f"PARAM_REQUEST_LIST again within {PARAM_LIST_HOLDOFF_S:g} s")
+            return
+        recent[peer] = now
         for name in self.v.params.names():
             link.send(self._param_value(name))
 
@@ -271,7 +424,7 @@ class MessageHandler:
         try:
             self.v.set_param(name, value)
         except ParamError as e:
-            log.warning("PARAM_SET refused: %s", e)
+            link.drop("param_refused", f"PARAM_SET {e}")
             link.send(self.tm.statustext(M.MAV_SEVERITY_WARNING, f"param {name} refused"))
         # Always answer with what is stored: the client sees success or refusal. Like PX4,
         # every other link hears of the change too, so all connected GCSs stay in sync.
@@ -339,9 +492,8 @@ class MessageHandler:
     def on_set_mode(self, link: Link, m) -> None:
         if m.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
             mode = decode_custom_mode(m.custom_mode)
-            if mode is None:
-                log.info("SET_MODE: unknown PX4 custom mode 0x%08x ignored", m.custom_mode)
-                return
+            if mode is None:  # counted, not logged: a flood of these must not fill the log
+                raise Rejected(f"SET_MODE: unknown PX4 custom mode 0x{m.custom_mode:08x}")
             self.v.commander.set_mode(mode.main, mode.sub, self.v.state, self.v.now)
 
     # -- commands --
@@ -361,7 +513,17 @@ class MessageHandler:
         self._command(link, m, m.command, params)
 
     def _command(self, link: Link, m, command: int, p: tuple) -> None:
-        result, after = self._run_command(link, command, p)
+        # Every command addressed here is acknowledged, whatever its parameters: NaN or
+        # infinite values that cannot be converted are DENIED (as PX4 denies bad params).
+        try:
+            result, after = self._run_command(link, command, p)
+        except (Rejected, ValueError, OverflowError):
+            result, after = cmdr.DENIED, None
+            link.stats["rejected"] += 1
+        except Exception as e:
+            result, after = cmdr.FAILED, None
+            link.drop("handler_error", f"command {command}: {type(e).__name__}: {e}")
+            log.debug("error running command %d", command, exc_info=True)
         link.send(
             M.MAVLink_command_ack_message(
                 command, result, 0, 0, m.get_srcSystem(), m.get_srcComponent()
@@ -386,9 +548,12 @@ class MessageHandler:
         if command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             return c.return_to_launch(s, now), None
         if command == M.MAV_CMD_DO_SET_MODE:
+            if not (math.isfinite(p[0]) and math.isfinite(p[1])):
+                return cmdr.DENIED, None
             if not int(p[0]) & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
                 return cmdr.DENIED, None
-            return c.set_mode(int(p[1]), int(p[2]), s, now), None
+            sub = int(p[2]) if math.isfinite(p[2]) else 0  # PX4 casts an unset (NaN) sub to 0
+            return c.set_mode(int(p[1]), sub, s, now), None
         if command == M.MAV_CMD_DO_REPOSITION:
             return c.reposition(s, now, self._reposition_target(p), p[3]), None  # yaw rad, as PX4
         if command == M.MAV_CMD_DO_SET_MISSION_CURRENT:
@@ -411,7 +576,9 @@ class MessageHandler:
         if command == M.MAV_CMD_SET_MESSAGE_INTERVAL:
             return self._set_interval(link, p), None
         if command == M.MAV_CMD_GET_MESSAGE_INTERVAL:
-            mid = int(p[0]) if math.isfinite(p[0]) else -1
+            if not (math.isfinite(p[0]) and 0 <= p[0] <= 0xFFFF):
+                return cmdr.DENIED, None
+            mid = int(p[0])
             iv = 1e6 if mid == M.MAVLINK_MSG_ID_HEARTBEAT else link.streams.interval_us(mid)
             return cmdr.ACCEPTED, lambda: link.send(
                 M.MAVLink_message_interval_message(mid, int(iv))
@@ -432,6 +599,7 @@ class MessageHandler:
         if not self.tm.can_build(msg_id) or msg_id in _ON_REQUEST_ONLY:
             return cmdr.DENIED
         return cmdr.ACCEPTED if link.streams.set_interval_us(msg_id, p[1]) else cmdr.DENIED
+
 
     def _reposition_target(self, p: tuple) -> tuple[float, float, float]:
         s = self.v.state

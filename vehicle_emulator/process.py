@@ -28,6 +28,7 @@ from protocol.px4 import (
 from .dynamics import STEP_S
 from .endpoint import Link, MessageHandler
 from .params import ParamStore
+from .signing import VehicleSigning
 from .telemetry import (
     HEARTBEAT_INTERVAL_S,
     NORMAL_RATES,
@@ -57,6 +58,7 @@ class VehicleConfig:
     bind_host: str = "127.0.0.1"
     remote_host: str = "127.0.0.1"
     params: dict[str, float] = field(default_factory=dict)
+    signing_key: bytes | None = field(default=None, repr=False)  # MAVLink 2 signing, 32 bytes
 
     @property
     def sysid(self) -> int:
@@ -87,6 +89,7 @@ class VehicleProcess:
             self.vehicle, self.telemetry, cfg.origin, cfg.home_en, cfg.sysid
         )
         i = cfg.instance
+        self.signing = VehicleSigning(cfg.signing_key)
         offboard_sock = _bind(cfg.bind_host, OFFBOARD_LOCAL_PORT + i)
         try:
             gcs_sock = _bind(cfg.bind_host, GCS_LOCAL_PORT + i)
@@ -100,6 +103,8 @@ class VehicleProcess:
                 (cfg.remote_host, OFFBOARD_REMOTE_PORT + i),
                 cfg.sysid,
                 StreamTable(ONBOARD_RATES),
+                signing=self.signing,
+                link_id=0,
             ),
             Link(
                 "gcs",
@@ -107,6 +112,8 @@ class VehicleProcess:
                 (cfg.remote_host, GCS_REMOTE_PORT),
                 cfg.sysid,
                 StreamTable(NORMAL_RATES),
+                signing=self.signing,
+                link_id=1,
             ),
         ]
         self.handler.links = self.links
@@ -137,6 +144,8 @@ class VehicleProcess:
             GCS_REMOTE_PORT,
             k,
         )
+        if self.signing.enabled:
+            log.info("MAVLink 2 signing on: unsigned frames are refused (but RADIO_STATUS etc.)")
         wall0 = time.monotonic()
         sim0 = v.now
         socks = [link.sock for link in self.links]
@@ -199,7 +208,8 @@ class VehicleProcess:
                 except OSError:
                     continue  # ICMP errors from earlier sends surface here
                 for msg in link.parse(data, addr):
-                    self.handler.handle(link, msg)
+                    self.handler.handle(link, msg, addr)
+            link.summarize()
 
 
 __all__ = ["PortInUse", "VehicleConfig", "VehicleProcess", "mavlink"]
