@@ -43,6 +43,26 @@ def _seed(text: str) -> int:
     return s
 
 
+_SIGNING_HELP = (
+    "MAVLink 2 signing key file (32 raw bytes or 64 hex characters; default: the hex in "
+    "$UAV_HUNT_SIGNING_KEY, else no signing): the GCS signs every frame and accepts only "
+    "signed ones; the vehicles a run starts get the key too"
+)
+
+
+def _signing_key(args: argparse.Namespace) -> bytes | None:
+    """The key of --signing-key FILE, else of UAV_HUNT_SIGNING_KEY (hex), else None."""
+    from mission.errors import UserError
+    from protocol.mavsign import SigningKeyError, key_from_env, load_key_file
+
+    try:
+        if getattr(args, "signing_key", None):
+            return load_key_file(args.signing_key)
+        return key_from_env()
+    except SigningKeyError as e:
+        raise UserError(f"--signing-key: {e}") from None
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=PROG, description=__doc__)
     p.add_argument(
@@ -84,6 +104,7 @@ def build_parser() -> argparse.ArgumentParser:
         default="hold",
         help="with --external: what vehicles do after a fault or Ctrl-C (default hold)",
     )
+    run.add_argument("--signing-key", metavar="FILE", help=_SIGNING_HELP)
     run.add_argument("--no-plots", action="store_true")
     run.add_argument("--json", action="store_true", help="print the report as JSON")
 
@@ -128,6 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
                           help="attach to vehicles that are already running")
     con.add_argument("--connect", action="append", default=[], metavar="URL",
                      help="with --external: connection per vehicle (default PX4 SITL ports)")
+    con.add_argument("--signing-key", metavar="FILE", help=_SIGNING_HELP)
     con.add_argument("--no-plots", action="store_true")
 
     sub.add_parser("scenarios", help="list the shipped scenarios")
@@ -206,6 +228,7 @@ def _run(args) -> int:
         progress=not args.json,
         external_connections=tuple(args.connect),
         on_abort=args.on_abort,
+        signing_key=_signing_key(args),
     )
     report = execute_run(scenario, options)
     if args.json:
@@ -240,6 +263,7 @@ def _console(args) -> int:
         plots=not args.no_plots,
         progress=False,
         external_connections=tuple(args.connect),
+        signing_key=_signing_key(args),
     )
     return run_console(scenario, options)
 

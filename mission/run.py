@@ -12,7 +12,7 @@ import logging
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, TextIO
 
@@ -47,6 +47,8 @@ class RunOptions:
     progress: bool = True
     external_connections: tuple[str, ...] = ()
     on_abort: AbortAction = "hold"  # external vehicles after a fault or Ctrl-C
+    # MAVLink 2 signing key (32 bytes): the fleet signs with it, the vehicles started get it.
+    signing_key: bytes | None = field(default=None, repr=False)
 
 
 def speed_policy(
@@ -125,16 +127,18 @@ async def open_backend(scenario: Scenario, options: RunOptions) -> Backend:
     from mission.backends.mavlink import GCS_MESSAGE_RATES, MavlinkBackend
 
     out = options.out_dir
-    launcher = launch(scenario, out, vehicles=options.mode == "sitl")
+    launcher = launch(
+        scenario, out, vehicles=options.mode == "sitl", signing_key=options.signing_key
+    )
     try:
         k = scenario.speed_factor
         if options.external_connections:
             conns = {i + 1: c for i, c in enumerate(options.external_connections)}
             fleet = Fleet(conns, speed_factor=k, tlog_dir=out / "tlogs",
-                          message_rates=GCS_MESSAGE_RATES)
+                          message_rates=GCS_MESSAGE_RATES, signing_key=options.signing_key)
         else:
             fleet = Fleet(count=scenario.vehicles.count, speed_factor=k, tlog_dir=out / "tlogs",
-                          message_rates=GCS_MESSAGE_RATES)
+                          message_rates=GCS_MESSAGE_RATES, signing_key=options.signing_key)
         if launcher.router is None:
             raise UserError("the zenoh router did not start")
         try:

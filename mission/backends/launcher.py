@@ -13,9 +13,11 @@ import ctypes
 import json
 import logging
 import os
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -93,6 +95,7 @@ class Launcher:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.router: zenoh.Session | None = None
         self.endpoint: str | None = None
+        self._key_dir: Path | None = None  # private (0700), holds the signing key file
 
     def __enter__(self) -> Launcher:
         return self
@@ -147,8 +150,24 @@ class Launcher:
             ],
         )
 
+    def _key_file(self, key: bytes) -> Path:
+        """The signing key in a file only this user can read, outside the run folder
+        (reports get shared; the key must not travel with them), removed by stop()."""
+        if self._key_dir is None:
+            self._key_dir = Path(tempfile.mkdtemp(prefix="uav-hunt-key-"))
+        path = self._key_dir / "signing.key"
+        if not path.exists():
+            fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+            with os.fdopen(fd, "w") as f:
+                f.write(key.hex())
+        return path
+
     def start_vehicle(
-        self, instance: int, home: tuple[float, float], params: dict[str, float] | None = None
+        self,
+        instance: int,
+        home: tuple[float, float],
+        params: dict[str, float] | None = None,
+        signing_key: bytes | None = None,
     ) -> Child:
         args = [
             "-m",
@@ -166,6 +185,8 @@ class Launcher:
         ]
         for name, value in (params or {}).items():
             args += ["--param", f"{name}={value}"]
+        if signing_key is not None:
+            args += ["--signing-key", str(self._key_file(signing_key))]
         return self._spawn(f"vehicle{instance}", args, instance)
 
     # ---- watching -------------------------------------------------------------------------
@@ -202,10 +223,16 @@ class Launcher:
                 child.proc.wait(timeout=5)
         close_quietly(self.router)
         self.router = None
+        if self._key_dir is not None:
+            shutil.rmtree(self._key_dir, ignore_errors=True)
+            self._key_dir = None
 
 
-def launch(scenario: Scenario, out_dir: Path, *, vehicles: bool = True) -> Launcher:
-    """Start a scenario's router, world and (unless ``vehicles`` is False) vehicles.
+def launch(
+    scenario: Scenario, out_dir: Path, *, vehicles: bool = True, signing_key: bytes | None = None
+) -> Launcher:
+    """Start a scenario's router, world and (unless ``vehicles`` is False) vehicles,
+    which sign with ``signing_key`` if given.
 
     Logs go to ``out_dir/logs``; on any failure everything started is stopped again.
     """
@@ -215,7 +242,9 @@ def launch(scenario: Scenario, out_dir: Path, *, vehicles: bool = True) -> Launc
         launcher.start_world(world_dict(scenario))
         if vehicles:
             for i, home in enumerate(scenario.vehicles.homes):
-                launcher.start_vehicle(i, home, dict(scenario.vehicles.params))
+                launcher.start_vehicle(
+                    i, home, dict(scenario.vehicles.params), signing_key=signing_key
+                )
     except BaseException:
         launcher.stop()
         raise
