@@ -24,6 +24,7 @@ zenoh shell. Callbacks run on zenoh threads; ``snapshot()`` returns a frozen val
 from __future__ import annotations
 
 import logging
+import math
 import threading
 import time
 from collections.abc import Callable
@@ -40,6 +41,7 @@ log = logging.getLogger(__name__)
 DEFAULT_STALE_AFTER_S = 0.5
 DEFAULT_OBSTACLE_STALE_AFTER_S = 2.0
 DEFAULT_QUERY_TIMEOUT_S = 1.0
+JUMP_TOLERANCE_M = 0.5  # beyond the target's possible travel between two samples
 
 
 @dataclass(frozen=True)
@@ -95,11 +97,11 @@ class PictureSnapshot:
     stale_after_s: float
 
     def target(self, target_id: str | None = None) -> TargetView | None:
-        """The target with that id; the first one (by id) when None; None if absent."""
-        for view in self.targets:
-            if target_id is None or view.id == target_id:
-                return view
-        return None
+        """The target with that id (None if absent); with no id, the freshest one, so that
+        an entry that went silent never hides a live one."""
+        if target_id is not None:
+            return next((v for v in self.targets if v.id == target_id), None)
+        return min(self.targets, key=lambda v: v.age_s, default=None)
 
     def obstacle(self, obstacle_id: str) -> ObstacleView | None:
         for view in self.obstacles:
@@ -141,7 +143,11 @@ class PictureState:
         stale_after_s: float = DEFAULT_STALE_AFTER_S,
         obstacle_stale_after_s: float = DEFAULT_OBSTACLE_STALE_AFTER_S,
         clock: Callable[[], float] = time.monotonic,
+        max_target_speed: float | None = None,
     ) -> None:
+        """``max_target_speed`` (m/s, when known): a target sample that jumps farther from
+        the last accepted one than the target could travel is dropped, as is one that is
+        not newer than it (stale or replayed). A stale entry is replaced by any sample."""
         if not speed_factor > 0:
             raise ValueError(f"speed factor must be > 0, got {speed_factor}")
         if not (stale_after_s > 0 and obstacle_stale_after_s > 0):
@@ -158,6 +164,8 @@ class PictureState:
         self._alive_worlds: set[str] = set()
         self._rejects = RejectLog(log)
         self.from_query = 0  # obstacles that came from the initial query
+        self.max_target_speed = max_target_speed
+        self.implausible = 0  # target samples dropped as stale, replayed or jumping
 
     @property
     def rejected(self) -> int:
@@ -196,11 +204,44 @@ class PictureState:
         with self._changed:
             if from_query and parsed.ident in table:
                 return False  # a live sample is at least as recent as the query's answer
+            if isinstance(value, TargetSample):
+                why = self._implausible(value, table.get(parsed.ident))
+                if why is not None:
+                    self.implausible += 1
+                    self._rejects.reject(key, why)
+                    return False
             table[parsed.ident] = _Entry(value, self._clock())
             if from_query:
                 self.from_query += 1
             self._changed.notify_all()
         return True
+
+    def _implausible(self, sample: TargetSample, last: _Entry | None) -> str | None:
+        """Why a target sample cannot follow the last accepted one; None if it can."""
+        if last is None:
+            return None
+        age = (self._clock() - last.received) * self.speed_factor
+        if age > self.stale_after_s:
+            return None  # the old entry is dead: it must not block a live one
+        prev = last.value
+        assert isinstance(prev, TargetSample)
+        dt = sample.t - prev.t
+        if dt <= 0.0:
+            return f"sample time {sample.t:.3f} s is not newer than {prev.t:.3f} s"
+        if self.max_target_speed is None:
+            return None
+        jump = math.dist(sample.position, prev.predict(sample.t))
+        allowed = self.max_target_speed * dt + JUMP_TOLERANCE_M
+        if jump > allowed:
+            return f"jumps {jump:.2f} m in {dt:.2f} s (the target moves at most {allowed:.2f} m)"
+        return None
+
+    def forget_target(self, ident: str) -> None:
+        """Drop a target entry, so that its next sample is taken whatever it says (after
+        the ground station itself moved the simulated target)."""
+        with self._changed:
+            self._targets.pop(ident, None)
+            self._changed.notify_all()
 
     def set_world_alive(self, ident: str, alive: bool) -> None:
         with self._changed:
@@ -270,6 +311,7 @@ class Picture:
         obstacle_stale_after_s: float = DEFAULT_OBSTACLE_STALE_AFTER_S,
         query_timeout_s: float = DEFAULT_QUERY_TIMEOUT_S,
         clock: Callable[[], float] = time.monotonic,
+        max_target_speed: float | None = None,
     ) -> None:
         self.state = PictureState(
             arena,
@@ -277,6 +319,7 @@ class Picture:
             stale_after_s=stale_after_s,
             obstacle_stale_after_s=obstacle_stale_after_s,
             clock=clock,
+            max_target_speed=max_target_speed,
         )
         self.arena = self.state.arena
         self.initial_query_done = threading.Event()

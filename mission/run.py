@@ -27,6 +27,7 @@ from mission.backends.contract import Backend, RunMode
 from mission.errors import MissionError, UserError
 from mission.hunt import FlightResult, HuntMission, Progress
 from mission.scenario import Scenario
+from world_emulator.world import max_speed_of
 
 log = logging.getLogger(__name__)
 
@@ -142,8 +143,15 @@ async def open_backend(scenario: Scenario, options: RunOptions) -> Backend:
         if launcher.router is None:
             raise UserError("the zenoh router did not start")
         try:
+            world = scenario.world_description()
             return await MavlinkBackend.connect(
-                fleet, launcher.router, scenario.arena.name, speed_factor=k, launcher=launcher
+                fleet,
+                launcher.router,
+                scenario.arena.name,
+                speed_factor=k,
+                launcher=launcher,
+                target_id=world.target_id,
+                max_target_speed=max_speed_of(world.target),
             )
         except BaseException:
             await fleet.close()

@@ -33,6 +33,13 @@ class AutoSubMode(IntEnum):
     LAND = 6
 
 
+class PosctlSubMode(IntEnum):
+    """PX4's POSCTL sub-modes (PX4_CUSTOM_SUB_MODE_POSCTL_*); Orbit is reported as one."""
+
+    POSCTL = 0
+    ORBIT = 1
+
+
 class FlightMode(IntEnum):
     """The modes the emulator flies, valued by their PX4 custom_mode word."""
 
@@ -46,6 +53,7 @@ class FlightMode(IntEnum):
     MISSION = (MainMode.AUTO << 16) | (AutoSubMode.MISSION << 24)
     RTL = (MainMode.AUTO << 16) | (AutoSubMode.RTL << 24)
     LAND = (MainMode.AUTO << 16) | (AutoSubMode.LAND << 24)
+    ORBIT = (MainMode.POSCTL << 16) | (PosctlSubMode.ORBIT << 24)
 
     @property
     def main(self) -> int:
@@ -76,6 +84,7 @@ MODE_LABELS: dict[FlightMode, str] = {
     FlightMode.MISSION: "Mission",
     FlightMode.RTL: "Return",
     FlightMode.LAND: "Land",
+    FlightMode.ORBIT: "Orbit",
 }
 
 
@@ -87,7 +96,7 @@ def decode_custom_mode(custom_mode: int) -> FlightMode | None:
     """The FlightMode of a HEARTBEAT custom_mode word, or None if unknown."""
     main = (custom_mode >> 16) & 0xFF
     sub = (custom_mode >> 24) & 0xFF
-    if main != MainMode.AUTO:
+    if main != MainMode.AUTO and not (main == MainMode.POSCTL and sub == PosctlSubMode.ORBIT):
         sub = 0
     try:
         return FlightMode(encode_custom_mode(main, sub))
@@ -100,6 +109,9 @@ OFFBOARD_LOCAL_PORT = 14580
 OFFBOARD_REMOTE_PORT = 14540
 GCS_LOCAL_PORT = 18570
 GCS_REMOTE_PORT = 14550
+# Instance i's offboard link sends to 14540 + i and listens on 14580 + i: from instance 40
+# on, 14540 + i is instance i - 40's own port. PX4 SITL's plan holds 40 vehicles.
+SITL_MAX_VEHICLES = OFFBOARD_LOCAL_PORT - OFFBOARD_REMOTE_PORT
 
 # PX4's default home / geodetic origin (SITL).
 DEFAULT_ORIGIN = (47.397742, 8.545594, 488.0)

@@ -389,3 +389,15 @@ class WorldDescription:
 
     def obstacles_at(self, t: float) -> tuple[Obstacle, ...]:
         return tuple(obstacle_at(o, t, self.bounds) for o in self.obstacles)
+
+
+def max_speed_of(motion: TargetMotion) -> float:
+    """The fastest the target can move (m/s): what a plausibility check on its samples
+    may assume. Static 0, circle and waypoints their speed, evasive its max_speed."""
+    if isinstance(motion, StaticTarget):
+        return 0.0
+    if isinstance(motion, CircleTarget | WaypointLoopTarget):
+        return float(motion.speed)
+    if isinstance(motion, EvasiveTarget):
+        return float(motion.max_speed)
+    return math.inf

@@ -136,8 +136,12 @@ class MavlinkBackend:
         speed_factor: float,
         sysids: Sequence[int],
         launcher: Launcher | None = None,
+        target_id: str | None = None,
+        world_control: tuple[zenoh.Session, str] | None = None,
     ) -> None:
         self.fleet = fleet
+        self.target_id = target_id  # the target to follow; None: the freshest one
+        self._world_control = world_control  # (session, arena) to move a simulated target
         self.picture_feed = picture
         self.truth_feed = truth
         self.launcher = launcher
@@ -159,27 +163,42 @@ class MavlinkBackend:
         *,
         speed_factor: float,
         launcher: Launcher | None = None,
+        target_id: str | None = None,
+        max_target_speed: float | None = None,
     ) -> MavlinkBackend:
-        """Start the fleet, wait for every vehicle and the world's first target."""
+        """Start the fleet, wait for every vehicle and the world's first target.
+
+        ``target_id`` is the target to follow (others are ignored) and
+        ``max_target_speed`` how fast it can move: faster jumps are dropped as
+        implausible (a rogue publisher), see :class:`gcs.picture.PictureState`.
+        """
         try:
             await fleet.start()
         except FleetError as e:  # a GCS port in use, a bad address
             raise UserError(str(e)) from None
         await _wait_connected(fleet, launcher)
-        picture = Picture(session, arena, speed_factor=speed_factor)
+        picture = Picture(
+            session, arena, speed_factor=speed_factor, max_target_speed=max_target_speed
+        )
         truth = TruthFeed(session, arena)
         sysids = sorted(v.sysid for v in fleet)
         backend = cls(
-            fleet, picture, truth, speed_factor=speed_factor, sysids=sysids, launcher=launcher
+            fleet,
+            picture,
+            truth,
+            speed_factor=speed_factor,
+            sysids=sysids,
+            launcher=launcher,
+            target_id=target_id,
+            world_control=(session, arena) if launcher is not None else None,
         )
-        backend._world_control = (session, arena)  # for move_target
         await backend._wait_picture()
         return backend
 
     async def _wait_picture(self) -> None:
         loop = asyncio.get_running_loop()
         end = loop.time() + PICTURE_TIMEOUT_S
-        while self.picture_feed.snapshot().target() is None:
+        while self.picture_feed.snapshot().target(self.target_id) is None:
             if self.launcher is not None:
                 self.launcher.check()
             if loop.time() > end:
@@ -290,7 +309,7 @@ class MavlinkBackend:
         return out
 
     def target(self) -> TargetState | None:
-        view = self.picture_feed.snapshot().target()
+        view = self.picture_feed.snapshot().target(self.target_id)
         if view is None or view.stale:
             return None
         return TargetState(np.array(view.estimate()), np.array(view.velocity))
@@ -455,14 +474,15 @@ class MavlinkBackend:
         the picture shows the target where it went. Unsupported when this run did not
         launch the world.
         """
-        world = getattr(self, "_world_control", None)
-        if world is None or self.launcher is None:
+        world = self._world_control
+        if world is None:
             raise BackendUnsupported("this run does not own the simulated world")
         try:
             move = MoveTarget(tuple(position))  # type: ignore[arg-type]
         except PayloadError as e:
             raise ValueError(str(e)) from None
         session, arena = world
+        self.picture_feed.state.forget_target(self.target_id or "0")  # the jump is ours
         session.put(keys.world_control_key(arena, keys.WORLD_CONTROL_MOVE_TARGET),
                     encode_move_target(move))
 

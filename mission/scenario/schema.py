@@ -69,9 +69,10 @@ the formation shape has as many vertices as there are vehicles.
 from __future__ import annotations
 
 import copy
+import math
 import re
 import tomllib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Annotated, Any
@@ -84,9 +85,11 @@ from gcs.hunt.formation import PLATONIC_SIZES, SHAPES, Formation, resolve_shape
 from gcs.hunt.obstacles import from_payload, signed_distance
 from mission.errors import UserError
 from mission.strategies import StrategyParamsError, StrategyUnavailable, strategy_params
-from protocol.constants import VEHICLE_RADIUS_M
+from protocol.constants import SPEED_FACTOR_MAX, SPEED_FACTOR_MIN, VEHICLE_RADIUS_M
 from protocol.keys import InvalidName, validate_chunk
-from protocol.payloads import Vec3
+from protocol.payloads import Obstacle, Vec3
+from protocol.px4 import SITL_MAX_VEHICLES
+from vehicle_emulator.params import ParamError, ParamStore
 from world_emulator.schema import (
     BoundsTable,
     NonNegative,
@@ -441,6 +444,41 @@ def _check_target_in_bounds(source: str, target: Any, bounds: Bounds) -> None:
     # evasive: world_emulator.schema checks the start
 
 
+def _check_target_clear(source: str, target: Any, obstacles: Sequence[Obstacle]) -> None:
+    """The target (its whole path: static point, circle, waypoints, evasive start) may not
+    be inside an obstacle (moving ones: at t = 0): its formation would be unreachable."""
+    motion = target.motion
+    if motion == "static":
+        key, pts = "target.position", np.array([target.position], dtype=float)
+    elif motion == "circle":
+        a = np.linspace(0.0, 2.0 * np.pi, 73)
+        c = np.asarray(target.centre, dtype=float)
+        r = float(target.radius)
+        ring = np.stack([c[0] + r * np.cos(a), c[1] + r * np.sin(a), np.full_like(a, c[2])], 1)
+        key, pts = "target.centre", ring
+    elif motion == "waypoints":
+        key, pts = "target.waypoints", np.asarray(target.waypoints, dtype=float)
+    else:
+        key, pts = "target.start", np.array([target.start], dtype=float)
+    for obstacle in obstacles:
+        inside = np.flatnonzero(signed_distance(from_payload(obstacle), pts) < 0.0)
+        if inside.size:
+            where = f"{key}[{int(inside[0])}]" if motion == "waypoints" else key
+            what = "the circle passes" if motion == "circle" else "it is"
+            raise ScenarioError(source, where, f"{what} inside obstacle {obstacle.id!r}")
+
+
+def _param_problem(name: str, value: float) -> str | None:
+    """What is wrong with a vehicle parameter for the emulator (None if nothing)."""
+    if not math.isfinite(value):
+        return f"must be finite, got {value}"
+    try:
+        ParamStore().set(name, value)
+    except ParamError as exc:
+        return str(exc).removeprefix(f"{name}: ")
+    return None
+
+
 def _strategy_problem(source: str, name: str, params: Mapping[str, Any]) -> None:
     try:
         strategy_params(name, params)
@@ -476,10 +514,28 @@ def scenario_from_dict(d: Mapping[str, Any], source: str = "<scenario>") -> Scen
         raise ScenarioError(source, key, exc.problem) from None
     bounds = world.bounds
     _check_target_in_bounds(source, table.target, bounds)
+    _check_target_clear(source, table.target, world.obstacles)
+    if not SPEED_FACTOR_MIN <= table.speed_factor <= SPEED_FACTOR_MAX:
+        raise ScenarioError(
+            source,
+            "speed_factor",
+            f"must be in {SPEED_FACTOR_MIN:g}..{SPEED_FACTOR_MAX:g}, got {table.speed_factor:g}",
+        )
 
     # vehicles ---------------------------------------------------------------------------
     veh = table.vehicles
     count, homes, starts = veh.count, veh.homes, veh.starts
+    if count > SITL_MAX_VEHICLES:
+        raise ScenarioError(
+            source,
+            "vehicles.count",
+            f"at most {SITL_MAX_VEHICLES} on PX4 SITL's port plan (vehicle i sends to "
+            f"14540+i, which is vehicle i-{SITL_MAX_VEHICLES}'s own port), got {count}",
+        )
+    for pname, value in veh.params.items():
+        why = _param_problem(pname, value)
+        if why is not None:
+            raise ScenarioError(source, f"vehicles.params.{pname}", why)
     if len(homes) != count:
         raise ScenarioError(
             source, "vehicles.count", f"{len(homes)} homes given for {count} vehicles"

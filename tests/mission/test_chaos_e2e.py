@@ -135,3 +135,56 @@ def test_ctrl_c_mid_hunt_writes_the_report_of_what_was_flown(tmp_path):
     assert (tmp_path / "out" / "trajectories.csv").stat().st_size > 100
     assert ours(arena) == []
     assert ports_free()
+
+
+async def test_a_rogue_zenoh_target_publisher_does_not_steer_the_hunt(tmp_path):
+    """A peer on the run's router publishes the target's key, 6 m off, at 50 Hz, from
+    before the hunt to its end (and one put under an id that sorts first, then silence).
+    The hunters capture the real target."""
+    import asyncio
+    import threading
+
+    from mission import api
+    from mission.scenario import find_scenario, load_scenario, scenario_from_dict
+    from protocol import keys
+    from protocol.payloads import TargetSample, encode
+    from protocol.zenoh_session import open_session
+
+    d = load_scenario(find_scenario("fig5")).to_dict()
+    d["arena"]["name"] = "chaos-rogue"
+    scenario = scenario_from_dict(d, "fig5-rogue")
+    real = tuple(float(c) for c in d["target"]["position"])
+    stop = threading.Event()
+
+    def rogue(endpoint: str) -> None:
+        session = open_session(connect=[endpoint])
+        try:
+            once = TargetSample(0.0, "00", (9.0, 9.0, 9.0))  # sorts first, then goes silent
+            session.put(keys.target_key("chaos-rogue", "00"), encode(once))
+            t = 0.0
+            while not stop.is_set():
+                t += 0.02
+                fake = TargetSample(1e6 + t, "0", (real[0] + 6.0, real[1], real[2]))
+                session.put(keys.target_key("chaos-rogue", "0"), encode(fake))
+                stop.wait(0.02)
+        finally:
+            session.close()
+
+    async with api.connect(scenario, mode="sitl", out_dir=tmp_path, plots=False) as m:
+        endpoint = m.backend.launcher.endpoint  # type: ignore[attr-defined]
+        thread = threading.Thread(target=rogue, args=(endpoint,), daemon=True)
+        thread.start()
+        try:
+            await m.takeoff()
+            await m.fly_to_starts()
+            captured = await m.hunt()
+            await m.land()
+        finally:
+            stop.set()
+            await asyncio.to_thread(thread.join, 5.0)
+        dropped = m.backend.picture_feed.state.implausible  # type: ignore[attr-defined]
+    assert captured and m.report is not None and m.report["outcome"] == "captured"
+    assert dropped > 50  # the rogue samples were heard and refused
+    # The hunters encircled the real target, not the rogue one 6 m away.
+    vertex_errors = [v["final_vertex_error_m"] for v in m.report["vehicles"]]
+    assert max(vertex_errors) < 0.3
