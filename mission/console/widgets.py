@@ -34,7 +34,7 @@ def row_cells(r: VehicleRow) -> tuple[Text | str, ...]:
     return (
         str(r.sysid),
         link,
-        _num(r.heartbeat_age_s, ".1f"),
+        _num(r.heartbeat_age_s, ".0f"),  # whole seconds: heartbeats come at 1 Hz
         r.mode,
         armed,
         r.landed,
@@ -138,15 +138,30 @@ class MapView(Static):
     def __init__(self, **kwargs) -> None:
         super().__init__("", **kwargs)
         self.data: MapData | None = None
+        self._drawn: tuple[tuple[int, int], Text] | None = None  # (size, text) last drawn
 
     def show(self, data: MapData) -> None:
+        """Draw ``data``; the screen is refreshed only when a dot or a label changed (a
+        terminal redraw of the map costs the GCS loop more than drawing it here)."""
         self.data = data
+        size = (self.size.width, self.size.height)
+        text = self._draw(*size)
+        if self._drawn is not None and self._drawn[0] == size and _same(self._drawn[1], text):
+            return
+        self._drawn = (size, text)
         self.refresh()
 
     def render(self) -> Text:
         if self.data is None:
             return Text("connecting ...", style="dim")
-        w, h = self.size.width, self.size.height
+        size = (self.size.width, self.size.height)
+        if self._drawn is None or self._drawn[0] != size:
+            self._drawn = (size, self._draw(*size))
+        return self._drawn[1]
+
+    def _draw(self, w: int, h: int) -> Text:
+        if self.data is None:
+            return Text("connecting ...", style="dim")
         margin = 6
         cols = max((w - 2 * margin - 3) // 2, 8)
         rows = max(h - 4, 4)
@@ -164,6 +179,10 @@ class MapView(Static):
                 row.append_text(b[i])
             rows.append(row)
         return Text("\n").join(rows)
+
+
+def _same(a: Text, b: Text) -> bool:
+    return a.plain == b.plain and a.spans == b.spans
 
 
 def hunt_text(h: HuntInfo) -> Text:
@@ -203,5 +222,10 @@ def hunt_text(h: HuntInfo) -> Text:
 
 
 class HuntPanel(Static):
+    _shown: Text | None = None
+
     def show(self, info: HuntInfo) -> None:
-        self.update(hunt_text(info))
+        text = hunt_text(info)
+        if self._shown is None or not _same(self._shown, text):
+            self._shown = text
+            self.update(text)
