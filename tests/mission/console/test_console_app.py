@@ -139,3 +139,21 @@ async def test_quit_with_vehicles_in_the_air_asks_and_lands(tmp_path):
     status = app.session.backend.inner.vehicle_status()
     assert not any(s.armed for s in status.values())
     assert not (tmp_path / "run" / "report.json").exists()  # no hunt flown: no report
+
+
+async def test_hunt_from_the_air_with_another_strategy(tmp_path):
+    app = inprocess_app(tmp_path, idle_speed=2.0)  # takeoff before the preflight auto-disarm
+    async with app.run_test(size=SIZE) as pilot:
+        await wait_for(pilot, app.ready.is_set, 10, "the backend")
+        await type_command(pilot, "hunt")  # on the ground: refused, one line
+        await wait_for(pilot, lambda: any(x.startswith("hunt: vehicles") for x in log_lines(app)))
+        await type_command(pilot, "strategy sliding_mode")
+        await type_command(pilot, "arm all")
+        await type_command(pilot, "takeoff 3 all")
+        await wait_for(pilot, lambda: all(r.in_air and r.mode == "Hold"
+                                          for r in app.last_view.rows), 30, "holding in the air")
+        await type_command(pilot, "hunt")
+        await wait_for(pilot, lambda: app.session.phase == "captured" and not app.session.busy
+                       and app.last_view.hunt.phase == "captured", 60, "captured, shown")
+        assert app.last_view.hunt.strategy == "sliding_mode"
+        assert app.last_view.hunt.within == 4
