@@ -7,6 +7,7 @@ wrongly signed one are ignored (no ACK, no arm, no setpoint, no telemetry).
 
 from __future__ import annotations
 
+import os
 import time
 
 import pytest
@@ -144,3 +145,27 @@ def _log_when(proc, word: str) -> str:
         time.sleep(0.05)  # polling the log file for the line, not waiting a fixed time
         text = processes.log(p)
     return text
+
+
+def test_signed_gcs_flies_fig5(tmp_path, key_file):
+    """`uav-hunt run fig5 --signing-key F`: every vehicle signs and enforces, the hunt captures."""
+    import json
+    import subprocess
+    import sys
+
+    out = tmp_path / "run"
+    env = {k: v for k, v in os.environ.items() if k != "UAV_HUNT_SIGNING_KEY"}
+    r = subprocess.run(
+        [sys.executable, "-m", "mission.cli", "run", "fig5", "--signing-key", str(key_file),
+         "--out", str(out), "--no-plots", "--json"],
+        capture_output=True, text=True, timeout=150, env=env,
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    report = json.loads(r.stdout)
+    assert report["captured"] is True
+    for i in range(4):
+        log = (out / "logs" / f"vehicle{i}.log").read_text()
+        assert "MAVLink 2 signing on" in log
+        assert "dropped a frame (unsigned" not in log  # the GCS never sent an unsigned frame
+        assert "Traceback" not in log
+    assert KEY.hex() not in "".join(p.read_text(errors="replace") for p in out.rglob("*.log"))
