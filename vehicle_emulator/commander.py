@@ -13,13 +13,17 @@ import math
 from dataclasses import dataclass, field
 
 from protocol.mavlink import mavlink
-from protocol.px4 import AutoSubMode, FlightMode, MainMode
+from protocol.px4 import AutoSubMode, FlightMode, MainMode, PosctlSubMode
 
 from .control import AttitudeSetpoint, RatesSetpoint, TrajectorySetpoint, land_descent_speed
 from .dynamics import RigidBodyState
+from .failures import Failures
+from .geofence import Geofence
+from .manual import ManualFlight, Sticks
 from .mission import MissionRunner
+from .orbit import Orbit
 from .params import ParamStore
-from .rotation import Vec3
+from .rotation import Vec3, q_to_euler
 
 log = logging.getLogger(__name__)
 
@@ -105,8 +109,13 @@ class Commander:
     offboard: OffboardStream = field(default_factory=OffboardStream)
     mission: MissionRunner = field(default_factory=MissionRunner)
     events: list[tuple[int, str]] = field(default_factory=list)
-    position_valid: bool = True  # local position estimate (always, until GPS loss exists)
+    position_valid: bool = True  # local (horizontal) position estimate; lost without GPS
     velocity_valid: bool = True
+    failures: Failures = field(default_factory=Failures)
+    sticks: Sticks = field(default_factory=Sticks)
+    manual: ManualFlight = field(default_factory=ManualFlight)
+    orbit: Orbit = field(default_factory=Orbit)
+    geofence: Geofence = field(default_factory=Geofence)
     _hold_target: Vec3 = (0.0, 0.0, 0.0)
     _hold_yaw: float = 0.0
     _takeoff_target: Vec3 = (0.0, 0.0, -2.5)
@@ -121,6 +130,12 @@ class Commander:
     _last_yaw: float = 0.0
     _now: float = 0.0
     _battery_warned: int = 0
+    _tilted_since: float | None = None
+    _attitude_failure: bool = False
+    _fence_breached: bool = False
+    _rc_lost: bool = False
+    _fence_tick: int = 0
+    _estimate_valid: bool = True
 
     # ---- events -------------------------------------------------------------
     def say(self, severity: int, text: str) -> None:
@@ -144,11 +159,15 @@ class Commander:
         if self.mode == FlightMode.MISSION and not self.mission.valid:
             self.say(mavlink.MAV_SEVERITY_CRITICAL, "Arming denied: no valid mission")
             return TEMPORARILY_REJECTED
+        if self.mode in _MANUAL_MODES and not self.manual_control_present(now):
+            self.say(mavlink.MAV_SEVERITY_CRITICAL, "Arming denied: manual control lost")
+            return TEMPORARILY_REJECTED
         if self.mode not in (
             FlightMode.HOLD,
             FlightMode.TAKEOFF,
             FlightMode.OFFBOARD,
             FlightMode.MISSION,
+            *_MANUAL_MODES,
         ):
             self.say(mavlink.MAV_SEVERITY_CRITICAL, "Arming denied: not in a mode that arms")
             return TEMPORARILY_REJECTED
@@ -160,6 +179,7 @@ class Commander:
         self.home_yaw = self._yaw(state)
         self._hold_target = state.position
         self._hold_yaw = self.home_yaw
+        self.manual.reset(state.position, self.home_yaw)
         if self.mode == FlightMode.MISSION:
             self._start_mission(state)
         self.say(mavlink.MAV_SEVERITY_INFO, "Armed by external command")
@@ -186,6 +206,8 @@ class Commander:
         if not self.armed:
             self.say(mavlink.MAV_SEVERITY_CRITICAL, "Takeoff denied: disarmed")
             return TEMPORARILY_REJECTED
+        if not self._position_ok("Takeoff"):
+            return TEMPORARILY_REJECTED
         if math.isfinite(altitude_amsl):
             up = altitude_amsl - (origin_alt - self.home[2])
         else:
@@ -205,13 +227,13 @@ class Commander:
         return ACCEPTED
 
     def return_to_launch(self, state: RigidBodyState, now: float) -> int:
-        if not self.armed or self.landed:
+        if not self.armed or self.landed or not self._position_ok("Return"):
             return TEMPORARILY_REJECTED
         self._set_mode(FlightMode.RTL, now, state)
         return ACCEPTED
 
     def reposition(self, state: RigidBodyState, now: float, target: Vec3, yaw: float) -> int:
-        if not self.armed or self.landed:
+        if not self.armed or self.landed or not self._position_ok("Reposition"):
             return TEMPORARILY_REJECTED
         self._set_mode(FlightMode.HOLD, now, state)
         self._hold_target = target
@@ -223,10 +245,10 @@ class Commander:
         """DO_SET_MODE with PX4 custom main/sub mode."""
         if main == MainMode.AUTO:
             wanted = {
-                AutoSubMode.LOITER: FlightMode.HOLD,
-                AutoSubMode.TAKEOFF: FlightMode.TAKEOFF,
-                AutoSubMode.LAND: FlightMode.LAND,
-                AutoSubMode.RTL: FlightMode.RTL,
+                int(AutoSubMode.LOITER): FlightMode.HOLD,
+                int(AutoSubMode.TAKEOFF): FlightMode.TAKEOFF,
+                int(AutoSubMode.LAND): FlightMode.LAND,
+                int(AutoSubMode.RTL): FlightMode.RTL,
             }.get(sub)
             if sub == AutoSubMode.MISSION:
                 # As with Offboard, PX4 keeps the choice while disarmed; arming checks it.
@@ -237,6 +259,8 @@ class Commander:
                 return ACCEPTED
             if wanted is None:
                 return DENIED
+            if wanted == FlightMode.HOLD and not self._position_ok("Hold"):
+                return TEMPORARILY_REJECTED
             if wanted == FlightMode.TAKEOFF:
                 return self.takeoff(state, now, NAN, 0.0)
             if wanted == FlightMode.RTL:
@@ -257,16 +281,80 @@ class Commander:
                 return TEMPORARILY_REJECTED
             self._set_mode(FlightMode.OFFBOARD, now, state)
             return ACCEPTED
-        if main in (
-            MainMode.MANUAL,
-            MainMode.ALTCTL,
-            MainMode.POSCTL,
-            MainMode.STABILIZED,
-            MainMode.ACRO,
-        ):
-            self.say(mavlink.MAV_SEVERITY_CRITICAL, "Mode denied: no manual control (RC) input")
+        if main == MainMode.POSCTL and sub == PosctlSubMode.ORBIT:
+            # Orbit chosen as a mode: PX4 circles the current position with what it has
+            # (the last DO_ORBIT's radius and speed, 1 m and 1 m/s at first).
+            return self.do_orbit(state, now, (NAN,) * 7, None, NAN)
+        if main in (MainMode.ALTCTL, MainMode.POSCTL, MainMode.STABILIZED):
+            # PX4's manual modes need a manual control signal (RC or, with COM_RC_IN_MODE,
+            # a GCS joystick); Position also a local position estimate.
+            if not self.manual_control_present(now):
+                self.say(mavlink.MAV_SEVERITY_CRITICAL, "Mode denied: no manual control input")
+                return TEMPORARILY_REJECTED
+            wanted = {
+                MainMode.ALTCTL: FlightMode.ALTCTL,
+                MainMode.POSCTL: FlightMode.POSCTL,
+                MainMode.STABILIZED: FlightMode.STABILIZED,
+            }[MainMode(main)]
+            if wanted == FlightMode.POSCTL and not self._position_ok("Position"):
+                return TEMPORARILY_REJECTED
+            self._set_mode(wanted, now, state)
+            return ACCEPTED
+        if main in (MainMode.MANUAL, MainMode.ACRO):
+            # Rate-only modes of PX4 that the emulator does not fly.
+            self.say(mavlink.MAV_SEVERITY_CRITICAL, "Mode denied: not supported")
             return TEMPORARILY_REJECTED
         return DENIED
+
+    def do_orbit(
+        self,
+        state: RigidBodyState,
+        now: float,
+        p: tuple,
+        center: tuple[float, float] | None,
+        z: float,
+    ) -> int:
+        """MAV_CMD_DO_ORBIT (p: the command's params; centre and z already local)."""
+        if not self.armed or self.landed:
+            self.say(mavlink.MAV_SEVERITY_CRITICAL, "Orbit denied: not flying")
+            return TEMPORARILY_REJECTED
+        if not self._position_ok("Orbit"):
+            return TEMPORARILY_REJECTED
+        if math.isfinite(p[0]) and abs(p[0]) > self.params["MC_ORBIT_RAD_MAX"]:
+            return DENIED
+        active = self.mode == FlightMode.ORBIT
+        self.orbit.configure(p, center, z, state.position, self._yaw(state), self.params, active)
+        self._set_mode(FlightMode.ORBIT, now, state)
+        return ACCEPTED
+
+    def inject_failure(self, unit: float, kind: float, instance: float, now: float) -> int:
+        """MAV_CMD_INJECT_FAILURE, behind SYS_FAILURE_EN as in PX4."""
+        if self.params["SYS_FAILURE_EN"] < 1:
+            self.say(mavlink.MAV_SEVERITY_CRITICAL, "Failure injection disabled")
+            return DENIED
+        result, text = self.failures.inject(unit, kind, instance, now)
+        if text:
+            self.say(mavlink.MAV_SEVERITY_WARNING, text)
+        return result
+
+    def manual_input(self, now: float, x: int, y: int, z: int, r: int) -> bool:
+        """A MANUAL_CONTROL; False when COM_RC_IN_MODE says joysticks do not count."""
+        if int(self.params["COM_RC_IN_MODE"]) in (0, 4):
+            return False
+        if self._rc_lost:
+            self._rc_lost = False
+            self.say(mavlink.MAV_SEVERITY_INFO, "Manual control regained")
+        self.sticks.receive(now, x, y, z, r)
+        return True
+
+    def manual_control_present(self, now: float) -> bool:
+        return self.sticks.ever and self.sticks.present(now, self.params["COM_RC_LOSS_T"])
+
+    def _position_ok(self, what: str) -> bool:
+        if self.position_valid:
+            return True
+        self.say(mavlink.MAV_SEVERITY_CRITICAL, f"{what} denied: no local position")
+        return False
 
     def terminate(self) -> int:
         self.terminated = True
@@ -288,6 +376,8 @@ class Commander:
 
     # ---- mode bookkeeping --------------------------------------------------
     def _set_mode(self, mode: FlightMode, now: float, state: RigidBodyState) -> None:
+        if mode in _MANUAL_MODES and mode != self.mode:
+            self.manual.reset(state.position, self._yaw(state))
         if mode == FlightMode.HOLD:
             self._hold_target = state.position
             self._hold_yaw = self._yaw(state)
@@ -309,6 +399,7 @@ class Commander:
                 FlightMode.LAND,
                 FlightMode.HOLD,
             )
+        self._rc_lost = self._rc_lost and not self.manual_control_present(now)
 
     def _start_mission(self, state: RigidBodyState) -> None:
         self._mission_landing = False
@@ -324,6 +415,12 @@ class Commander:
         """Land detector, auto-disarm, offboard loss and battery failsafes."""
         self._now = now
         self._update_land_detector(now, state, thrust_cmd)
+        self._update_estimate(now, state)
+        self._failure_detector(now, state)
+        self._check_manual_control(now, state)
+        self._fence_tick = (self._fence_tick + 1) % 25  # at 10 Hz, like PX4's navigator
+        if self.armed and not self.landed and self._fence_tick == 0:
+            self._check_geofence(now, state)
         if self.armed and self.landed:
             if self.mode == FlightMode.MISSION and self._mission_landing:
                 self.mission.landed(state.position)
@@ -363,6 +460,122 @@ class Commander:
                 self._flew_since_arming = True
                 if self.armed:
                     self.say(mavlink.MAV_SEVERITY_INFO, "Takeoff detected")
+
+    # ---- failure handling -----------------------------------------------------
+    def _update_estimate(self, now: float, state: RigidBodyState) -> None:
+        """Without GPS the horizontal estimate dead-reckons for EKF2_NOAID_TOUT, then goes;
+        modes that need it fail over to a descent, as PX4's failsafe does without RC."""
+        valid = self.failures.local_position_valid(now, self.params["EKF2_NOAID_TOUT"] * 1e-6)
+        if valid == self._estimate_valid:
+            return
+        self._estimate_valid = valid
+        self.position_valid = self.velocity_valid = valid
+        if valid:
+            self.say(mavlink.MAV_SEVERITY_INFO, "Local position estimate valid again")
+            return
+        self.say(mavlink.MAV_SEVERITY_CRITICAL, "Local position estimate invalid")
+        if not self.armed or self.landed:
+            return
+        needs = self.mode in _POSITION_MODES or (
+            self.mode == FlightMode.OFFBOARD and not self.offboard_available(now)
+        )
+        if needs:
+            self.failsafe = True
+            self.say(mavlink.MAV_SEVERITY_CRITICAL, "Failsafe activated: no position, Descend")
+            self._set_mode(FlightMode.LAND, now, state)
+
+    def _failure_detector(self, now: float, state: RigidBodyState) -> None:
+        """PX4's FailureDetector: roll or pitch beyond FD_FAIL_R / FD_FAIL_P for their
+        trigger times. It always says so; it terminates only when CBRK_FLIGHTTERM is not
+        121212 (PX4's default keeps the breaker on)."""
+        if not self.armed:
+            self._tilted_since = None
+            return
+        roll, pitch, _ = q_to_euler(state.attitude)
+        P = self.params
+        tilted = abs(roll) > math.radians(P["FD_FAIL_R"]) or abs(pitch) > math.radians(
+            P["FD_FAIL_P"]
+        )
+        if not tilted:
+            self._tilted_since = None
+            return
+        if self._tilted_since is None:
+            self._tilted_since = now
+        if self._attitude_failure:
+            return
+        if now - self._tilted_since >= min(P["FD_FAIL_R_TTRI"], P["FD_FAIL_P_TTRI"]):
+            self._attitude_failure = True
+            self.say(mavlink.MAV_SEVERITY_EMERGENCY, "Critical failure detected: attitude")
+            if int(P["CBRK_FLIGHTTERM"]) != 121212:
+                self.terminate()
+
+    def _check_manual_control(self, now: float, state: RigidBodyState) -> None:
+        """Manual control lost for COM_RC_LOSS_T -> NAV_RCL_ACT (PX4's RC loss failsafe),
+        in any mode but those COM_RCL_EXCEPT exempts, once a signal had been there."""
+        if self._rc_lost or not self.sticks.ever or not self.armed or self.landed:
+            return
+        if self.manual_control_present(now):
+            return
+        exempt = int(self.params["COM_RCL_EXCEPT"])
+        mode = self.mode
+        if mode in (FlightMode.RTL, FlightMode.LAND) or (
+            (exempt & 1 and mode == FlightMode.MISSION)
+            or (exempt & 2 and mode == FlightMode.HOLD)
+            or (exempt & 4 and mode == FlightMode.OFFBOARD)
+        ):
+            return
+        self._rc_lost = True
+        action = int(self.params["NAV_RCL_ACT"])
+        if action == 0:
+            self.say(mavlink.MAV_SEVERITY_WARNING, "Manual control lost")
+            return
+        names = {1: "Hold", 2: "Return", 3: "Land", 5: "Terminate", 6: "Disarm"}
+        self.failsafe = True
+        self.say(
+            mavlink.MAV_SEVERITY_CRITICAL,
+            f"Failsafe activated: manual control lost, {names.get(action, 'Hold')}",
+        )
+        self._failsafe_action(action, now, state)
+
+    def _failsafe_action(self, action: int, now: float, state: RigidBodyState) -> None:
+        """NAV_RCL_ACT / GF_ACTION-style: 2 Return, 3 Land, 5 Terminate, 6 Disarm, else Hold;
+        what needs a position descends without one."""
+        if action == 5:
+            self.terminate()
+        elif action == 6:
+            self._disarm("Disarmed by failsafe")
+        elif not self.position_valid or action == 3:
+            self._set_mode(FlightMode.LAND, now, state)
+        elif action == 2:
+            self._set_mode(FlightMode.RTL, now, state)
+        else:
+            self._set_mode(FlightMode.HOLD, now, state)
+
+    def _check_geofence(self, now: float, state: RigidBodyState) -> None:
+        why = self.geofence.breach(state.position, state.velocity, self.home, self.params)
+        if why is None:
+            self._fence_breached = False
+            return
+        if self._fence_breached:
+            return
+        self._fence_breached = True
+        action = int(self.params["GF_ACTION"])
+        names = {0: "", 1: "", 2: ", Hold", 3: ", Return", 4: ", Terminate", 5: ", Land"}
+        if action == 0:
+            log.info("geofence breached (%s), GF_ACTION 0: nothing done", why)
+            return
+        self.say(mavlink.MAV_SEVERITY_CRITICAL, f"Geofence breached: {why}{names.get(action, '')}")
+        if action == 1:
+            return
+        self.failsafe = True
+        if action == 4:
+            self.terminate()
+        elif action == 5 or not self.position_valid:
+            self._set_mode(FlightMode.LAND, now, state)
+        elif action == 3:
+            self._set_mode(FlightMode.RTL, now, state)
+        else:
+            self._set_mode(FlightMode.HOLD, now, state)
 
     def _offboard_lost(self, now: float, state: RigidBodyState) -> None:
         action = int(self.params["COM_OBL_RC_ACT"])
@@ -467,6 +680,10 @@ class Commander:
             return self._rtl_setpoint(state), True
         if mode == FlightMode.MISSION:
             return self._mission_setpoint(state)
+        if mode == FlightMode.ORBIT:
+            return self.orbit.setpoint(state.position, self._yaw(state), 1.0 / 250.0), False
+        if mode in _MANUAL_MODES:
+            return self._manual_setpoint(state)
         # HOLD (and anything else): hold a point; on the ground, idle.
         if self.landed:
             return Idle(), False
@@ -493,6 +710,23 @@ class Commander:
         self._mission_holding = False
         return sp, True
 
+    def _manual_setpoint(self, state: RigidBodyState) -> tuple[Demand, bool]:
+        dt = 1.0 / 250.0
+        sticks, p, m = self.sticks, self.params, self.manual
+        if self.mode == FlightMode.STABILIZED:
+            if self.landed and sticks.throttle <= -0.8:
+                return Idle(), False
+            return m.stabilized(sticks, p, dt), False
+        if self.landed and sticks.throttle <= p["MPC_HOLD_DZ"]:
+            # On the ground until the throttle stick asks to climb (PX4's takeoff logic).
+            m.reset(state.position, self._yaw(state))
+            return Idle(), False
+        if self.mode == FlightMode.POSCTL:
+            sp = m.position_mode(sticks, state.position, state.velocity, self._yaw(state), p, dt)
+        else:
+            sp = m.altitude_mode(sticks, state.position, p, dt)
+        return sp, False
+
     def _offboard_yaw(self, state: RigidBodyState, sp: TrajectorySetpoint) -> float:
         if math.isfinite(sp.yawspeed):
             return NAN
@@ -503,6 +737,13 @@ class Commander:
 
     def _land_setpoint(self, state: RigidBodyState) -> TrajectorySetpoint:
         height = self.home[2] - state.position[2]
+        if not self.position_valid:
+            # PX4's Descend: level, no horizontal position control, land speed down.
+            return TrajectorySetpoint(
+                velocity=(NAN, NAN, self.params["MPC_LAND_SPEED"]),
+                acceleration=(0.0, 0.0, NAN),
+                yaw=self._hold_yaw,
+            )
         return TrajectorySetpoint(
             (self._land_xy[0], self._land_xy[1], NAN),
             (NAN, NAN, land_descent_speed(height, self.params)),
@@ -538,4 +779,18 @@ _MODE_NAMES = {
     FlightMode.RTL: "Return",
     FlightMode.OFFBOARD: "Offboard",
     FlightMode.MISSION: "Mission",
+    FlightMode.ORBIT: "Orbit",
+    FlightMode.POSCTL: "Position",
+    FlightMode.ALTCTL: "Altitude",
+    FlightMode.STABILIZED: "Stabilized",
 }
+_MANUAL_MODES = (FlightMode.POSCTL, FlightMode.ALTCTL, FlightMode.STABILIZED)
+# Modes that fly to or hold a horizontal position: without an estimate PX4 leaves them.
+_POSITION_MODES = (
+    FlightMode.HOLD,
+    FlightMode.TAKEOFF,
+    FlightMode.MISSION,
+    FlightMode.RTL,
+    FlightMode.ORBIT,
+    FlightMode.POSCTL,
+)

@@ -150,9 +150,18 @@ class PositionController:
         kvi = (P["MPC_XY_VEL_I_ACC"], P["MPC_XY_VEL_I_ACC"], P["MPC_Z_VEL_I_ACC"])
         kvd = (P["MPC_XY_VEL_D_ACC"], P["MPC_XY_VEL_D_ACC"], P["MPC_Z_VEL_D_ACC"])
         vel_err = [vel_sp[i] - velocity[i] for i in range(3)]
+        vd = list(vel_dot)
+        for i in range(3):
+            if not _finite(sp.position[i]) and not _finite(sp.velocity[i]):
+                if _finite(sp.acceleration[i]):
+                    # Acceleration only (Altitude mode, Descend without an estimate):
+                    # PX4's velocity PID contributes nothing on this axis.
+                    vel_err[i] = 0.0
+                    self.vel_int[i] = 0.0
+                    vd[i] = 0.0
         acc_sp = [0.0, 0.0, 0.0]
         for i in range(3):
-            a = vel_err[i] * kvp[i] + self.vel_int[i] - vel_dot[i] * kvd[i]
+            a = vel_err[i] * kvp[i] + self.vel_int[i] - vd[i] * kvd[i]
             if _finite(sp.acceleration[i]):
                 a += sp.acceleration[i]
             acc_sp[i] = a

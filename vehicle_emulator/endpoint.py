@@ -20,6 +20,7 @@ from protocol.px4 import decode_custom_mode
 
 from . import commander as cmdr
 from .control import AttitudeSetpoint, RatesSetpoint, TrajectorySetpoint
+from .failures import clears_link_failure
 from .mission import MissionProtocol
 from .params import ParamError, decode_bytewise, encode_bytewise
 from .rotation import q_normalized, q_to_euler
@@ -66,7 +67,7 @@ _MAX_RATE = 20.0
 
 _RELATIVE_ALT_FRAMES = (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
 _AMSL_FRAMES = (M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_INT)
-_POSITION_COMMANDS = (M.MAV_CMD_DO_REPOSITION, M.MAV_CMD_NAV_TAKEOFF)
+_POSITION_COMMANDS = (M.MAV_CMD_DO_REPOSITION, M.MAV_CMD_NAV_TAKEOFF, M.MAV_CMD_DO_ORBIT)
 # Sent when asked (REQUEST_MESSAGE), never streamed: PX4 has no stream for these.
 _ON_REQUEST_ONLY = (M.MAVLINK_MSG_ID_AUTOPILOT_VERSION, MAVLINK_MSG_ID_PROTOCOL_VERSION)
 
@@ -132,6 +133,7 @@ class Link:
         self.reply_to: tuple[str, int] | None = None
         self.signing = signing or VehicleSigning()
         self.link_id = link_id
+        self.muted = False  # an injected MAVLink signal failure: nothing goes out
         self.mav = M.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)
         self.mav.robust_parsing = True
         self._parser = M.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)
@@ -141,7 +143,9 @@ class Link:
         self._summarized: Counter = Counter()
         self.signing.on_key(lambda key: enable_outgoing(self.mav, key, self.link_id))
 
-    def send(self, msg: MAVLinkMessage) -> None:
+    def send(self, msg: MAVLinkMessage | None) -> None:
+        if msg is None or self.muted:  # None: nothing to report now (e.g. no GPS)
+            return
         prepare_send(self.mav)
         buf = msg.pack(self.mav)
         self.mav.seq = (self.mav.seq + 1) % 256  # pack() alone leaves the sequence at 0
@@ -271,6 +275,9 @@ class MessageHandler:
         for another system, not a rejected one, not one let through unsigned.
         """
         t = msg.get_type()
+        if self.v.commander.failures.link_down and not clears_link_failure(msg):
+            link.stats["link_failure"] += 1  # injected MAVLink signal loss: not heard
+            return
         if msg.get_srcSystem() == self.sysid or not self._for_us(msg):
             link.stats["foreign"] += 1  # normal on a shared network: counted, not logged
             return
@@ -489,6 +496,11 @@ class MessageHandler:
         yawspeed = NAN if mask & _BODY_RATES[2] else rates[2]
         self.v.offboard_setpoint(AttitudeSetpoint(q_normalized(q), thrust, yawspeed))
 
+    def on_manual_control(self, link: Link, m) -> None:
+        if m.target not in (0, self.sysid):
+            return
+        self.v.commander.manual_input(self.v.now, m.x, m.y, m.z, m.r)
+
     def on_set_mode(self, link: Link, m) -> None:
         if m.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
             mode = decode_custom_mode(m.custom_mode)
@@ -559,6 +571,14 @@ class MessageHandler:
         if command == M.MAV_CMD_DO_SET_MISSION_CURRENT:
             seq = int(p[0]) if math.isfinite(p[0]) else -1
             return (cmdr.ACCEPTED if self.missions.on_set_current(seq) else cmdr.DENIED), None
+        if command == M.MAV_CMD_DO_ORBIT:
+            return c.do_orbit(s, now, p, *self._orbit_center(p)), None
+        if command == M.MAV_CMD_INJECT_FAILURE:
+            result = c.inject_failure(p[0], p[1], p[2], now)
+            if not c.failures.link_down:
+                self._mute(False)  # before the ack: the link is back
+                return result, None
+            return result, lambda: self._mute(True)  # after the ack: the link goes silent
         if command == M.MAV_CMD_DO_FLIGHTTERMINATION:
             return (c.terminate() if p[0] > 0.5 else cmdr.ACCEPTED), None
         if command == M.MAV_CMD_DO_CHANGE_SPEED:
@@ -600,6 +620,19 @@ class MessageHandler:
             return cmdr.DENIED
         return cmdr.ACCEPTED if link.streams.set_interval_us(msg_id, p[1]) else cmdr.DENIED
 
+    def _mute(self, muted: bool) -> None:
+        for link in self.links:
+            link.muted = muted
+
+    def _orbit_center(self, p: tuple) -> tuple[tuple[float, float] | None, float]:
+        """DO_ORBIT centre (local x, y; None: the vehicle decides) and z (NaN: same)."""
+        center = None
+        if math.isfinite(p[4]) and math.isfinite(p[5]):
+            if not (-90 <= p[4] <= 90 and -180 <= p[5] <= 180):
+                raise Rejected("orbit centre latitude/longitude out of range")
+            center = self._latlon_to_local(p[4], p[5])
+        z = self.origin.alt_m - p[6] if math.isfinite(p[6]) else NAN
+        return center, z
 
     def _reposition_target(self, p: tuple) -> tuple[float, float, float]:
         s = self.v.state

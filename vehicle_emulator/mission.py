@@ -1,12 +1,13 @@
 """Missions as PX4 handles them: the vehicle side of the mission protocol and AUTO.MISSION.
 
 ``MissionProtocol`` answers uploads (MISSION_COUNT -> MISSION_REQUEST_INT ... ->
-MISSION_ACK), downloads and clears, as PX4's MavlinkMissionManager does for plain
-missions; geofence and rally uploads are refused with MAV_MISSION_UNSUPPORTED (not
-enforced here, so not pretended). ``MissionRunner`` flies the stored plan in local NED
-for the commander: NAV_WAYPOINT, NAV_TAKEOFF, NAV_LAND, NAV_RETURN_TO_LAUNCH,
-NAV_LOITER_TIME / NAV_LOITER_UNLIM and DO_CHANGE_SPEED; it reports each finished item
-(MISSION_ITEM_REACHED) and the current one (MISSION_CURRENT).
+MISSION_ACK), downloads and clears, as PX4's MavlinkMissionManager does, for all three
+mission types: the mission, the geofence (inclusion/exclusion polygons and circles,
+enforced by :mod:`vehicle_emulator.geofence`) and rally points (stored and given back;
+the emulator's Return flies home, as PX4 with RTL_TYPE 0). ``MissionRunner`` flies the
+stored plan in local NED for the commander: NAV_WAYPOINT, NAV_TAKEOFF, NAV_LAND,
+NAV_RETURN_TO_LAUNCH, NAV_LOITER_TIME / NAV_LOITER_UNLIM and DO_CHANGE_SPEED; it reports
+each finished item (MISSION_ITEM_REACHED) and the current one (MISSION_CURRENT).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from dataclasses import dataclass, field
 from protocol.mavlink import mavlink
 
 from .control import TrajectorySetpoint
+from .geofence import Circle, Geofence, Polygon
 from .params import ParamStore
 from .rotation import Vec3
 
@@ -39,6 +41,17 @@ SUPPORTED = (
 _RELATIVE = (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
 _AMSL = (M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_INT)
 _NO_POSITION = (M.MAV_CMD_NAV_RETURN_TO_LAUNCH, M.MAV_CMD_DO_CHANGE_SPEED)
+_POLYGON = (
+    M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+    M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+)
+_CIRCLE = (M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION)
+_INCLUSION = (M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION)
+_COMMANDS_OF_TYPE = {
+    M.MAV_MISSION_TYPE_MISSION: SUPPORTED,
+    M.MAV_MISSION_TYPE_FENCE: _POLYGON + _CIRCLE,
+    M.MAV_MISSION_TYPE_RALLY: (M.MAV_CMD_NAV_RALLY_POINT,),
+}
 
 
 @dataclass(frozen=True)
@@ -84,83 +97,103 @@ class MissionProtocol:
     runner: MissionRunner
     say: Callable[[int, str], None] = lambda severity, text: None
     items: list[RawItem] = field(default_factory=list)
+    fence: Geofence = field(default_factory=Geofence)
+    fence_items: list[RawItem] = field(default_factory=list)
+    rally_items: list[RawItem] = field(default_factory=list)
     _incoming: list[RawItem] | None = None
+    _incoming_type: int = 0
     _expected: int = 0
     _count: int = 0
     _partner: tuple[int, int] = (0, 0)
 
+    def _stored(self, mission_type: int) -> list[RawItem]:
+        if mission_type == M.MAV_MISSION_TYPE_FENCE:
+            return self.fence_items
+        if mission_type == M.MAV_MISSION_TYPE_RALLY:
+            return self.rally_items
+        return self.items
+
     # -- upload --
     def on_count(self, partner: tuple[int, int], count: int, mission_type: int) -> list:
-        if mission_type != M.MAV_MISSION_TYPE_MISSION:
-            if count == 0:
-                return [self._ack(partner, M.MAV_MISSION_ACCEPTED, mission_type)]
-            kind = "geofence" if mission_type == M.MAV_MISSION_TYPE_FENCE else "rally points"
-            log.warning("%s upload of %d items refused: not supported", kind, count)
-            self.say(M.MAV_SEVERITY_WARNING, f"Upload refused: {kind} not supported")
+        if mission_type not in _COMMANDS_OF_TYPE:
             return [self._ack(partner, M.MAV_MISSION_UNSUPPORTED, mission_type)]
         if count > MAX_ITEMS:
             return [self._ack(partner, M.MAV_MISSION_NO_SPACE, mission_type)]
         if count == 0:
-            self._store([])
+            self._store([], mission_type)
             return [self._ack(partner, M.MAV_MISSION_ACCEPTED, mission_type)]
         self._incoming, self._expected, self._count, self._partner = [], 0, count, partner
+        self._incoming_type = mission_type
         return [M.MAVLink_mission_request_int_message(*partner, 0, mission_type)]
 
     def on_item(self, partner: tuple[int, int], m, is_int: bool) -> list:
         if self._incoming is None or partner != self._partner:
             return []
         mission_type = getattr(m, "mission_type", 0)
-        if mission_type != M.MAV_MISSION_TYPE_MISSION:
+        if mission_type != self._incoming_type:
             return []
         if m.seq != self._expected:  # a duplicate or a stray: ask again for the one we want
-            return [M.MAVLink_mission_request_int_message(*partner, self._expected, 0)]
+            return [M.MAVLink_mission_request_int_message(*partner, self._expected, mission_type)]
         x, y = (m.x, m.y) if is_int else (int(round(m.x * 1e7)), int(round(m.y * 1e7)))
         item = RawItem(
             m.seq, m.frame, m.command, m.autocontinue, (m.param1, m.param2, m.param3, m.param4),
             x, y, m.z,
         )  # fmt: skip
         try:
-            self._check(item)
+            self._check(item, mission_type)
         except MissionError as e:
             log.warning("mission item %d refused: %s", m.seq, e)
             self.say(M.MAV_SEVERITY_WARNING, f"Mission item {m.seq} refused: {e}")
             self._incoming = None
-            return [self._ack(partner, e.result, 0)]
+            return [self._ack(partner, e.result, mission_type)]
         self._incoming.append(item)
         self._expected += 1
         if self._expected < self._count:
-            return [M.MAVLink_mission_request_int_message(*partner, self._expected, 0)]
+            return [M.MAVLink_mission_request_int_message(*partner, self._expected, mission_type)]
         items, self._incoming = self._incoming, None
-        self._store(items)
-        return [self._ack(partner, M.MAV_MISSION_ACCEPTED, 0)]
+        if mission_type == M.MAV_MISSION_TYPE_FENCE:
+            try:
+                zones = self._fence_zones(items)
+            except MissionError as e:
+                log.warning("geofence refused: %s", e)
+                self.say(M.MAV_SEVERITY_WARNING, f"Geofence refused: {e}")
+                return [self._ack(partner, e.result, mission_type)]
+            self.fence.load(zones)
+        self._store(items, mission_type)
+        return [self._ack(partner, M.MAV_MISSION_ACCEPTED, mission_type)]
 
     # -- download and clear --
     def on_request_list(self, partner: tuple[int, int], mission_type: int) -> list:
-        n = len(self.items) if mission_type == M.MAV_MISSION_TYPE_MISSION else 0
+        n = len(self._stored(mission_type)) if mission_type in _COMMANDS_OF_TYPE else 0
         return [M.MAVLink_mission_count_message(*partner, n, mission_type)]
 
     def on_request(self, partner: tuple[int, int], seq: int, mission_type: int, is_int: bool):
-        if mission_type != M.MAV_MISSION_TYPE_MISSION or not 0 <= seq < len(self.items):
+        stored = self._stored(mission_type)
+        if mission_type not in _COMMANDS_OF_TYPE or not 0 <= seq < len(stored):
             return [self._ack(partner, M.MAV_MISSION_INVALID_SEQUENCE, mission_type)]
-        it = self.items[seq]
-        current = int(seq == self.runner.current)
+        it = stored[seq]
+        mission = mission_type == M.MAV_MISSION_TYPE_MISSION
+        current = int(mission and seq == self.runner.current)
         if is_int:
             return [
                 M.MAVLink_mission_item_int_message(
                     *partner, seq, it.frame, it.command, current, it.autocontinue,
-                    *it.params, it.x, it.y, it.z, 0,
+                    *it.params, it.x, it.y, it.z, mission_type,
                 )
             ]  # fmt: skip
         return [
             M.MAVLink_mission_item_message(
                 *partner, seq, it.frame, it.command, current, it.autocontinue,
-                *it.params, it.x / 1e7, it.y / 1e7, it.z, 0,
+                *it.params, it.x / 1e7, it.y / 1e7, it.z, mission_type,
             )
         ]  # fmt: skip
 
     def on_clear(self, partner: tuple[int, int], mission_type: int) -> list:
-        if mission_type == M.MAV_MISSION_TYPE_MISSION:
-            self._store([])
+        if mission_type == M.MAV_MISSION_TYPE_ALL:
+            for mt in _COMMANDS_OF_TYPE:
+                self._store([], mt)
+        elif mission_type in _COMMANDS_OF_TYPE:
+            self._store([], mission_type)
         return [self._ack(partner, M.MAV_MISSION_ACCEPTED, mission_type)]
 
     def on_set_current(self, seq: int) -> bool:
@@ -173,8 +206,8 @@ class MissionProtocol:
     def _ack(self, partner: tuple[int, int], result: int, mission_type: int):
         return M.MAVLink_mission_ack_message(*partner, result, mission_type)
 
-    def _check(self, it: RawItem) -> None:
-        if it.command not in SUPPORTED:
+    def _check(self, it: RawItem, mission_type: int = M.MAV_MISSION_TYPE_MISSION) -> None:
+        if it.command not in _COMMANDS_OF_TYPE[mission_type]:
             raise MissionError(M.MAV_MISSION_UNSUPPORTED, f"command {it.command} not supported")
         if it.command in _NO_POSITION:
             return
@@ -189,7 +222,46 @@ class MissionProtocol:
         if not math.isfinite(it.z) and it.command != M.MAV_CMD_NAV_LAND:
             raise MissionError(M.MAV_MISSION_INVALID_PARAM7, f"altitude {it.z}")
 
-    def _store(self, items: list[RawItem]) -> None:
+    def _fence_zones(self, items: list[RawItem]) -> list[Polygon | Circle]:
+        """Fence items -> zones in local NED; a polygon is its vertices in a row, each
+        carrying the vertex count in param1 (PX4 refuses a fence that breaks this)."""
+        zones: list[Polygon | Circle] = []
+        i = 0
+        while i < len(items):
+            it = items[i]
+            inclusion = it.command in _INCLUSION
+            if it.command in _CIRCLE:
+                r = it.params[0]
+                if not (math.isfinite(r) and r > 0):
+                    raise MissionError(M.MAV_MISSION_INVALID_PARAM1, f"circle radius {r}")
+                zones.append(Circle(self.to_local(it.x / 1e7, it.y / 1e7), r, inclusion))
+                i += 1
+                continue
+            n = int(it.params[0]) if math.isfinite(it.params[0]) else 0
+            group = items[i : i + n]
+            if (
+                n < 3
+                or len(group) < n
+                or any(g.command != it.command or int(g.params[0]) != n for g in group)
+            ):
+                raise MissionError(M.MAV_MISSION_INVALID_PARAM1, f"polygon at item {i}")
+            zones.append(
+                Polygon(tuple(self.to_local(g.x / 1e7, g.y / 1e7) for g in group), inclusion)
+            )
+            i += n
+        return zones
+
+    def _store(self, items: list[RawItem], mission_type: int = M.MAV_MISSION_TYPE_MISSION) -> None:
+        if mission_type == M.MAV_MISSION_TYPE_FENCE:
+            self.fence_items = items
+            if not items:
+                self.fence.load([])
+            log.info("geofence of %d items stored", len(items))
+            return
+        if mission_type == M.MAV_MISSION_TYPE_RALLY:
+            self.rally_items = items
+            log.info("%d rally points stored", len(items))
+            return
         self.items = items
         plan = []
         for it in items:

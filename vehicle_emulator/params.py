@@ -53,6 +53,20 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("MPC_Z_V_AUTO_DN", _R, 1.5, 0.5, 4.0, "auto-mode descent velocity"),
     ParamSpec("MPC_Z_V_AUTO_UP", _R, 3.0, 0.5, 8.0, "auto-mode ascent velocity"),
     ParamSpec("MPC_TKO_SPEED", _R, 1.5, 1.0, 5.0, "takeoff climb speed"),
+    # Manual (joystick) flight: stick shaping and limits
+    ParamSpec("MPC_POS_MODE", _I, 4, 0, 4, "position mode stick input: 4 acceleration based"),
+    ParamSpec("MPC_VEL_MANUAL", _R, 10.0, 3.0, 20.0, "position mode maximum speed"),
+    ParamSpec("MPC_ACC_HOR_MAX", _R, 5.0, 2.0, 15.0, "position mode maximum acceleration"),
+    ParamSpec("MPC_HOLD_DZ", _R, 0.1, 0.0, 1.0, "stick deadzone for position/altitude hold"),
+    ParamSpec("MPC_XY_MAN_EXPO", _R, 0.6, 0.0, 1.0, "horizontal stick expo"),
+    ParamSpec("MPC_Z_MAN_EXPO", _R, 0.6, 0.0, 1.0, "throttle stick expo"),
+    ParamSpec("MPC_YAW_EXPO", _R, 0.6, 0.0, 1.0, "yaw stick expo"),
+    ParamSpec("MPC_MAN_Y_MAX", _R, 150.0, 0.0, 400.0, "maximum yaw rate from the stick, deg/s"),
+    ParamSpec("MPC_MAN_TILT_MAX", _R, 35.0, 0.0, 90.0, "maximum tilt in manual modes, deg"),
+    ParamSpec("MPC_MANTHR_MIN", _R, 0.08, 0.0, 1.0, "minimum manual thrust"),
+    # Orbit
+    ParamSpec("MC_ORBIT_RAD_MAX", _R, 1000.0, 1.0, 10000.0, "maximum orbit radius, m"),
+    ParamSpec("MC_ORBIT_YAW_MOD", _I, 0, 0, 4, "orbit yaw behaviour by default"),
     # Attitude and rate control
     ParamSpec("MC_ROLL_P", _R, 4.0, 0.0, 12.0),
     ParamSpec("MC_PITCH_P", _R, 4.0, 0.0, 12.0),
@@ -106,6 +120,12 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("RTL_TYPE", _I, 0, 0, 3, "0: return to home"),
     ParamSpec("RTL_CONE_ANG", _I, 45, 0, 90, "return altitude cone half angle, deg"),
     ParamSpec("SYS_FAILURE_EN", _I, 0, 0, 1, "allow failure injection"),
+    ParamSpec("EKF2_NOAID_TOUT", _I, 5000000, 500000, 10000000, "dead reckoning limit, us"),
+    ParamSpec("FD_FAIL_R", _I, 60, 60, 180, "roll failure threshold, deg"),
+    ParamSpec("FD_FAIL_P", _I, 60, 60, 180, "pitch failure threshold, deg"),
+    ParamSpec("FD_FAIL_R_TTRI", _R, 0.3, 0.02, 5.0, "roll failure trigger time, s"),
+    ParamSpec("FD_FAIL_P_TTRI", _R, 0.3, 0.02, 5.0, "pitch failure trigger time, s"),
+    ParamSpec("CBRK_FLIGHTTERM", _I, 121212, 0, 121212, "121212: no termination on failure"),
     # Airframe and system (QGroundControl reads these on connect)
     ParamSpec("SYS_AUTOSTART", _I, 10040, 0, 9999999, "airframe: 10040 SIH quadrotor X"),
     ParamSpec("SYS_AUTOCONFIG", _I, 0, 0, 2),
@@ -150,6 +170,7 @@ SPECS: tuple[ParamSpec, ...] = (
     # Emulator extras (not PX4): collisions
     ParamSpec("SIM_VEH_RADIUS", _R, 0.25, 0.0, 5.0, "vehicle radius for collisions, m"),
     ParamSpec("SIM_CRASH_ON_COL", _I, 1, 0, 1, "1: a collision stops the motors"),
+    ParamSpec("SIM_CRASH_SPEED", _R, 3.0, 0.5, 50.0, "ground impact faster: a crash, m/s"),
     ParamSpec("MAV_SYS_ID", _I, 1, 1, 250),
 )
 

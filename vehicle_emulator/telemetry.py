@@ -10,12 +10,13 @@ import struct
 import time
 from dataclasses import dataclass, field
 
+from protocol.constants import STANDARD_GRAVITY
 from protocol.geodesy import GeoOrigin
-from protocol.mavlink import mavlink
+from protocol.mavlink import MAVLinkMessage, mavlink
 from protocol.px4 import FlightMode
 
 from .commander import LandedState
-from .rotation import q_to_euler
+from .rotation import q_conj, q_rotate, q_to_euler
 from .vehicle import VehicleModel
 
 M = mavlink
@@ -35,6 +36,8 @@ ONBOARD_RATES: dict[int, float] = {
     M.MAVLINK_MSG_ID_SYSTEM_TIME: 1.0,
     M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: 0.1,
     M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,  # PX4's mission manager: on change and ~1 Hz
+    M.MAVLINK_MSG_ID_HIGHRES_IMU: 50.0,
+    M.MAVLINK_MSG_ID_ORBIT_EXECUTION_STATUS: 2.0,  # sent only while orbiting
 }
 NORMAL_RATES: dict[int, float] = {
     M.MAVLINK_MSG_ID_ATTITUDE: 15.0,
@@ -51,8 +54,12 @@ NORMAL_RATES: dict[int, float] = {
     M.MAVLINK_MSG_ID_SYSTEM_TIME: 1.0,
     M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: 0.1,
     M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
+    M.MAVLINK_MSG_ID_ORBIT_EXECUTION_STATUS: 2.0,  # sent only while orbiting
 }
 HEARTBEAT_INTERVAL_S = 1.0
+# The earth's field at PX4's SITL home (Zurich), NED, gauss: 0.49 G, inclination 63 deg.
+_MAG_NED_GAUSS = (0.216, 0.010, 0.431)
+_MANUAL_INPUT_MODES = (FlightMode.POSCTL, FlightMode.ALTCTL, FlightMode.STABILIZED)
 
 _SENSORS = (
     M.MAV_SYS_STATUS_SENSOR_3D_GYRO
@@ -87,7 +94,7 @@ PROTOCOL_VERSION_CRC_EXTRA = 217
 LIBRARY_VERSION_HASH = bytes.fromhex("5ed32cee2eb03b7f")
 
 
-class ProtocolVersionMessage(M.MAVLink_message):
+class ProtocolVersionMessage(M.MAVLink_message):  # type: ignore[name-defined]
     id = MAVLINK_MSG_ID_PROTOCOL_VERSION
     msgname = "PROTOCOL_VERSION"
     fieldnames = [
@@ -193,12 +200,15 @@ class TelemetryBuilder:
             M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self.autopilot_version,
             MAVLINK_MSG_ID_PROTOCOL_VERSION: self.protocol_version,
             M.MAVLINK_MSG_ID_MISSION_CURRENT: self.mission_current,
+            M.MAVLINK_MSG_ID_HIGHRES_IMU: self.highres_imu,
+            M.MAVLINK_MSG_ID_ORBIT_EXECUTION_STATUS: self.orbit_execution_status,
         }
 
     def can_build(self, msg_id: int) -> bool:
         return msg_id in self._builders
 
-    def build(self, msg_id: int) -> M.MAVLink_message:
+    def build(self, msg_id: int) -> MAVLinkMessage | None:
+        """The message, or None when PX4 would have nothing to send now (no GPS, say)."""
         return self._builders[msg_id]()
 
     # -- helpers --
@@ -218,12 +228,17 @@ class TelemetryBuilder:
         return int(round(lat * 1e7)), int(round(lon * 1e7))
 
     # -- messages --
-    def heartbeat(self) -> M.MAVLink_message:
+    def heartbeat(self) -> MAVLinkMessage:
         c = self.v.commander
         base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         if c.armed:
             base |= M.MAV_MODE_FLAG_SAFETY_ARMED
-        if c.mode.is_auto_or_offboard:
+        if c.mode in _MANUAL_INPUT_MODES:
+            # PX4 (get_mavlink_mode_state): manual input, stabilized; Position also guided.
+            base |= M.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED | M.MAV_MODE_FLAG_STABILIZE_ENABLED
+            if c.mode == FlightMode.POSCTL:
+                base |= M.MAV_MODE_FLAG_GUIDED_ENABLED
+        elif c.mode.is_auto_or_offboard or c.mode == FlightMode.ORBIT:
             base |= (
                 M.MAV_MODE_FLAG_AUTO_ENABLED
                 | M.MAV_MODE_FLAG_GUIDED_ENABLED
@@ -241,8 +256,10 @@ class TelemetryBuilder:
             M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4, base, int(c.mode), status, 3
         )
 
-    def sys_status(self) -> M.MAVLink_message:
+    def sys_status(self) -> MAVLinkMessage:
         health = _SENSORS
+        if self.v.commander.failures.gps_off:
+            health &= ~M.MAV_SYS_STATUS_SENSOR_GPS
         if not self.v.commander.terminated:
             health |= M.MAV_SYS_STATUS_PREARM_CHECK
         present = _SENSORS | M.MAV_SYS_STATUS_PREARM_CHECK
@@ -266,27 +283,29 @@ class TelemetryBuilder:
             0,
         )
 
-    def extended_sys_state(self) -> M.MAVLink_message:
+    def extended_sys_state(self) -> MAVLinkMessage:
         return M.MAVLink_extended_sys_state_message(
             M.MAV_VTOL_STATE_UNDEFINED, self.v.commander.landed_state
         )
 
-    def attitude(self) -> M.MAVLink_message:
+    def attitude(self) -> MAVLinkMessage:
         s = self.v.state
         r, p, y = q_to_euler(s.attitude)
         return M.MAVLink_attitude_message(self._boot_ms(), r, p, y, *s.rates)
 
-    def attitude_quaternion(self) -> M.MAVLink_message:
+    def attitude_quaternion(self) -> MAVLinkMessage:
         s = self.v.state
         return M.MAVLink_attitude_quaternion_message(
             self._boot_ms(), *s.attitude, *s.rates, [0.0, 0.0, 0.0, 0.0]
         )
 
-    def local_position_ned(self) -> M.MAVLink_message:
+    def local_position_ned(self) -> MAVLinkMessage:
         s = self.v.state
         return M.MAVLink_local_position_ned_message(self._boot_ms(), *s.position, *s.velocity)
 
-    def global_position_int(self) -> M.MAVLink_message:
+    def global_position_int(self) -> MAVLinkMessage | None:
+        if self.v.commander.failures.gps_off:
+            return None  # PX4's EKF publishes no global position without GPS
         s = self.v.state
         lat, lon = self._latlon_e7(s.position[0], s.position[1])
         alt_mm = int(round((self.origin.alt_m - s.position[2]) * 1000))
@@ -297,7 +316,9 @@ class TelemetryBuilder:
             self._boot_ms(), lat, lon, alt_mm, rel_mm, vx, vy, vz, hdg
         )
 
-    def gps_raw_int(self) -> M.MAVLink_message:
+    def gps_raw_int(self) -> MAVLinkMessage | None:
+        if self.v.commander.failures.gps_off:
+            return None  # the receiver is off: nothing is published, nothing sent
         s = self.v.state
         lat, lon = self._latlon_e7(s.position[0], s.position[1])
         alt_mm = int(round((self.origin.alt_m - s.position[2]) * 1000))
@@ -322,7 +343,7 @@ class TelemetryBuilder:
             0,
         )
 
-    def altitude(self) -> M.MAVLink_message:
+    def altitude(self) -> MAVLinkMessage:
         s = self.v.state
         amsl = self.origin.alt_m - s.position[2]
         rel = self.v.commander.home[2] - s.position[2]
@@ -330,7 +351,7 @@ class TelemetryBuilder:
             self._usec(), amsl, amsl, -s.position[2], rel, math.nan, -s.position[2]
         )
 
-    def battery_status(self) -> M.MAVLink_message:
+    def battery_status(self) -> MAVLinkMessage:
         b = self.v.battery
         cell_mv = int(b.cell_voltage_v * 1000)
         cells = [cell_mv] * b.cells + [65535] * (10 - b.cells)
@@ -351,7 +372,7 @@ class TelemetryBuilder:
             0,
         )
 
-    def home_position(self) -> M.MAVLink_message:
+    def home_position(self) -> MAVLinkMessage:
         h = self.v.commander.home
         lat, lon = self._latlon_e7(h[0], h[1])
         alt_mm = int(round((self.origin.alt_m - h[2]) * 1000))
@@ -359,16 +380,16 @@ class TelemetryBuilder:
             lat, lon, alt_mm, h[0], h[1], h[2], [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, self._usec()
         )
 
-    def gps_global_origin(self) -> M.MAVLink_message:
+    def gps_global_origin(self) -> MAVLinkMessage:
         lat, lon = self._latlon_e7(0.0, 0.0)
         return M.MAVLink_gps_global_origin_message(
             lat, lon, int(round(self.origin.alt_m * 1000)), self._usec()
         )
 
-    def system_time(self) -> M.MAVLink_message:
+    def system_time(self) -> MAVLinkMessage:
         return M.MAVLink_system_time_message(int(time.time() * 1e6), self._boot_ms())
 
-    def vfr_hud(self) -> M.MAVLink_message:
+    def vfr_hud(self) -> MAVLinkMessage:
         s = self.v.state
         speed = math.hypot(s.velocity[0], s.velocity[1])
         hdg = int(math.degrees(q_to_euler(s.attitude)[2]) % 360)
@@ -377,7 +398,7 @@ class TelemetryBuilder:
             speed, speed, hdg, thr, self.origin.alt_m - s.position[2], -s.velocity[2]
         )
 
-    def autopilot_version(self) -> M.MAVLink_message:
+    def autopilot_version(self) -> MAVLinkMessage:
         return M.MAVLink_autopilot_version_message(
             CAPABILITIES,
             FLIGHT_SW_VERSION,
@@ -393,7 +414,7 @@ class TelemetryBuilder:
             list(self.uid.to_bytes(8, "little")) + [0] * 10,
         )
 
-    def mission_current(self) -> M.MAVLink_message:
+    def mission_current(self) -> MAVLinkMessage:
         c = self.v.commander
         run = c.mission
         total = len(run.plan)
@@ -412,7 +433,7 @@ class TelemetryBuilder:
             seq, total, state, 1 if c.mode == FlightMode.MISSION else 0
         )
 
-    def mission_events(self) -> list[M.MAVLink_message]:
+    def mission_events(self) -> list[MAVLinkMessage]:
         """MISSION_ITEM_REACHED and MISSION_CURRENT as they happen (sent on every link)."""
         out = []
         for kind, seq in self.v.commander.mission.take_events():
@@ -422,10 +443,51 @@ class TelemetryBuilder:
                 out.append(self.mission_current())
         return out
 
-    def protocol_version(self) -> M.MAVLink_message:
+    def highres_imu(self) -> MAVLinkMessage:
+        """What the IMU, magnetometer and barometer would measure (SI units, body FRD)."""
+        s = self.v.state
+        a = s.acceleration
+        if s.on_ground:
+            a = (0.0, 0.0, 0.0)
+        f_ned = (a[0], a[1], a[2] - STANDARD_GRAVITY)  # specific force: what an IMU feels
+        qc = q_conj(s.attitude)
+        acc = q_rotate(qc, f_ned)
+        mag = q_rotate(qc, _MAG_NED_GAUSS)
+        amsl = self.origin.alt_m - s.position[2]
+        pressure = 1013.25 * (1.0 - 2.25577e-5 * amsl) ** 5.25588
+        temperature = 15.0 - 0.0065 * amsl
+        return M.MAVLink_highres_imu_message(
+            self._usec(),
+            *acc,
+            *s.rates,
+            *mag,
+            pressure,
+            0.0,
+            amsl,
+            temperature,
+            0x1FFF,
+            0,
+        )
+
+    def orbit_execution_status(self) -> MAVLinkMessage | None:
+        c = self.v.commander
+        if c.mode != FlightMode.ORBIT:
+            return None
+        o = c.orbit
+        lat, lon = self._latlon_e7(*o.center)
+        return M.MAVLink_orbit_execution_status_message(
+            self._usec(),
+            math.copysign(o.radius, o.velocity),
+            M.MAV_FRAME_GLOBAL,
+            lat,
+            lon,
+            self.origin.alt_m - o.z,
+        )
+
+    def protocol_version(self) -> MAVLinkMessage:
         return ProtocolVersionMessage(200, 100, 200, bytes(8), LIBRARY_VERSION_HASH)
 
-    def statustext(self, severity: int, text: str) -> M.MAVLink_message:
+    def statustext(self, severity: int, text: str) -> MAVLinkMessage:
         return M.MAVLink_statustext_message(severity, text[:50].encode(), 0, 0)
 
 

@@ -113,7 +113,14 @@ class VehicleModel:
             self.rate_control.saturated_pos = list(out.saturated_pos)
             self.rate_control.saturated_neg = list(out.saturated_neg)
             motors = out.motors
+        if cmd.failures.motors_off:
+            # An injected motor failure: that rotor gives no thrust, whatever it is told.
+            g = cmd.failures.motor_gains()
+            motors = (motors[0] * g[0], motors[1] * g[1], motors[2] * g[2], motors[3] * g[3])
+        airborne, impact = not s.on_ground, s.velocity[2]
         new = self.body.step(motors, dt, external_force)
+        if airborne and new.on_ground and cmd.armed:
+            self._touchdown(impact, new)
         self.battery.step(dt, new.motors, cmd.armed)
         self.now += dt
         self.steps += 1
@@ -132,13 +139,31 @@ class VehicleModel:
             # PX4 keeps integrators at zero while sitting on the ground.
             self.position_control.reset()
         thrust = self.position_control.update(
-            dt, s.position, s.velocity, tuple(self._vel_dot), sp, cruise_limit=cruise
+            dt,
+            s.position,
+            s.velocity,
+            (self._vel_dot[0], self._vel_dot[1], self._vel_dot[2]),
+            sp,
+            cruise_limit=cruise,
         )
         yaw = sp.yaw if math.isfinite(sp.yaw) else yaw_of(s.attitude)
         att = thrust_to_attitude(thrust, yaw)
         if not math.isfinite(sp.yaw) and math.isfinite(sp.yawspeed):
             att = AttitudeSetpoint(att.attitude, att.thrust, sp.yawspeed)
         self.attitude_sp = att
+
+    def _touchdown(self, impact_speed: float, s: RigidBodyState) -> None:
+        """Hitting the ground faster than SIM_CRASH_SPEED or on its side is a crash (an
+        emulator rule, like SIM_CRASH_ON_COL for collisions): the motors stop."""
+        w, x, y, z = s.attitude
+        upright = 1.0 - 2.0 * (x * x + y * y)  # cosine of the tilt
+        if self.params["SIM_CRASH_ON_COL"] < 1 or self.commander.terminated:
+            return
+        if impact_speed > self.params["SIM_CRASH_SPEED"] or upright < 0.5:
+            self.commander.crash(
+                f"Crash: hit the ground at {impact_speed:.1f} m/s, tilt "
+                f"{math.degrees(math.acos(max(-1.0, min(1.0, upright)))):.0f} deg: motors stopped"
+            )
 
     def _reset_integrators(self) -> None:
         self.position_control.reset()

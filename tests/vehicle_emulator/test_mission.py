@@ -127,8 +127,9 @@ def test_upload_download_clear_over_the_protocol():
     assert (back.seq, back.command, back.x, back.y, back.z) == (1, 21, 300, 200, 4.0)
     [bad] = proto.on_request(gcs, 2, 0, True)
     assert bad.type == M.MAV_MISSION_INVALID_SEQUENCE
-    # Fence and rally: only empty uploads are accepted (not enforced, so not pretended).
-    assert proto.on_count(gcs, 3, M.MAV_MISSION_TYPE_FENCE)[0].type == M.MAV_MISSION_UNSUPPORTED
+    # Fence and rally uploads are taken too (tests/vehicle_emulator/test_geofence.py).
+    [req] = proto.on_count(gcs, 3, M.MAV_MISSION_TYPE_FENCE)
+    assert (req.get_type(), req.seq, req.mission_type) == ("MISSION_REQUEST_INT", 0, 1)
     assert proto.on_count(gcs, 0, M.MAV_MISSION_TYPE_RALLY)[0].type == M.MAV_MISSION_ACCEPTED
     [ack] = proto.on_clear(gcs, 0)
     assert (
