@@ -111,6 +111,7 @@ FaultKind = Literal[
     "picture_lost",  # the target picture went stale
     "picture_back",
     "command_failed",  # a vehicle refused or did not do what a phase needed
+    "clock_behind",  # the vehicles cannot hold the speed factor
     "interrupted",  # the operator stopped the run (Ctrl-C)
 ]
 
@@ -150,9 +151,10 @@ class Backend(Protocol):
         ...
 
     def check(self) -> list[Fault]:
-        """The faults of the run's own processes seen since the last call (a vehicle or
-        the world process exited). A run degrades on them, it does not stop: a dead
-        vehicle's link is then lost, a dead world's picture goes stale."""
+        """The faults seen since the last call (a vehicle or the world process exited, the
+        vehicles' clock fell behind the speed factor). A run degrades on them, it does not
+        stop: a dead vehicle's link is then lost, a dead world's picture goes stale. Raises
+        :class:`mission.errors.RunFault` when the run cannot safely go on."""
         ...
 
     # ---- what the ground station sees --------------------------------------------------

@@ -51,7 +51,7 @@ from mission.backends.contract import (
     VehicleStatus,
 )
 from mission.backends.launcher import Launcher
-from mission.errors import UserError, VehicleFault
+from mission.errors import RunFault, UserError, VehicleFault
 from protocol import keys
 from protocol.gcs_state import MoveTarget, encode_move_target
 from protocol.mavlink import mavlink
@@ -70,6 +70,13 @@ COMMAND_BUDGET_S = {"arm": 20.0, "takeoff": 20.0, "offboard": 20.0, "land": 30.0
 ENSURE_FIRST_WAIT_S = 1.5  # simulation s for the state to show a command; doubles, capped
 ENSURE_MAX_WAIT_S = 6.0
 RETRYABLE = (MavResult.TEMPORARILY_REJECTED, MavResult.IN_PROGRESS)
+
+# The vehicles' clock against the speed factor, over windows of wall time: below the warn
+# ratio it is a fault in the report; below the stop ratio for that many windows the run ends.
+PACE_WINDOW_S = 2.0
+PACE_WARN_RATIO = 0.8
+PACE_STOP_RATIO = 0.4
+PACE_STOP_WINDOWS = 5
 
 # What the hunt needs of each vehicle's telemetry (Hz, simulation time), asked for with
 # SET_MESSAGE_INTERVAL at connect, as MAVSDK's set_rate_* does. PX4's onboard defaults
@@ -153,6 +160,10 @@ class MavlinkBackend:
         self._linked: dict[int, bool] = {}
         self._last: dict[int, HunterState] = {}
         self._events = fleet.events()
+        self._pace_mark: tuple[float, float] | None = None  # (wall, simulation) s
+        self._slow_windows = 0
+        self._pending_faults: list[Fault] = []
+        self._stop_reason: str | None = None
 
     @classmethod
     async def connect(
@@ -261,11 +272,48 @@ class MavlinkBackend:
             with contextlib.suppress(WaitTimeout):
                 await slowest.next_state(timeout=max(dt, 0.05))
         self._next_wall = max(self._next_wall, loop.time() - dt / self.k)
+        self._watch_pace(loop.time())
+
+    def _watch_pace(self, wall: float) -> None:
+        """Say when the vehicles' clock falls behind the speed factor (the machine cannot
+        hold it); the GCS already slows down with them, but a vehicle starved of CPU flies
+        its control loop late. Far behind for long: the run stops rather than fly on."""
+        if self._pace_mark is None:
+            self._pace_mark = (wall, self._now)
+            return
+        wall0, sim0 = self._pace_mark
+        if wall - wall0 < PACE_WINDOW_S:
+            return
+        held = (self._now - sim0) / (wall - wall0)
+        self._pace_mark = (wall, self._now)
+        ratio = held / self.k
+        if ratio >= PACE_WARN_RATIO:
+            self._slow_windows = 0
+            return
+        self._slow_windows += 1
+        if self._slow_windows == 1 or self._slow_windows % 10 == 0:
+            self._pending_faults.append(
+                Fault(
+                    "clock_behind",
+                    self._now,
+                    None,
+                    f"the vehicles hold {held:.1f}x of speed {self.k:g}x "
+                    "(the machine cannot keep up: use a lower --speed)",
+                )
+            )
+        if ratio < PACE_STOP_RATIO and self._slow_windows >= PACE_STOP_WINDOWS:
+            self._stop_reason = (
+                f"the vehicles held only {held:.1f}x of speed {self.k:g}x for "
+                f"{self._slow_windows * PACE_WINDOW_S:.0f} s: stopping rather than fly on "
+                "(use a lower --speed)"
+            )
 
     def check(self) -> list[Fault]:
+        if self._stop_reason is not None:
+            raise RunFault(self._stop_reason)
+        faults, self._pending_faults = self._pending_faults, []
         if self.launcher is None:
-            return []
-        faults = []
+            return faults
         for child in self.launcher.newly_exited():
             detail = child.exit_reason()
             if child.instance is not None:

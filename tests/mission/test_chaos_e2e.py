@@ -188,3 +188,23 @@ async def test_a_rogue_zenoh_target_publisher_does_not_steer_the_hunt(tmp_path):
     # The hunters encircled the real target, not the rogue one 6 m away.
     vertex_errors = [v["final_vertex_error_m"] for v in m.report["vehicles"]]
     assert max(vertex_errors) < 0.3
+
+
+def test_a_second_run_on_the_same_host_says_what_is_taken(tmp_path):
+    first, second = tmp_path / "a", tmp_path / "b"
+    first.mkdir()
+    second.mkdir()
+    proc = start_run(first, "chaos-first")
+    try:
+        wait_hunting(first, proc)
+        other = start_run(second, "chaos-second")
+        _, err2 = other.communicate(timeout=60)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert other.returncode == 2, err2
+    lines = [ln for ln in err2.splitlines() if ln.startswith("uav-hunt: error:")]
+    assert len(lines) == 1 and "in use" in lines[0] and "Traceback" not in err2
+    assert proc.returncode == 0, err  # the first run was not disturbed
+    assert report(first)["outcome"] == "captured"
+    assert ours("chaos-first") == [] and ours("chaos-second") == []

@@ -86,3 +86,51 @@ async def test_without_any_linked_vehicle_the_clock_stands_still(setup):
     fleet.set(1, connected=False)
     fleet.set(2, connected=False)
     assert backend.now() == t
+
+
+def _pace(backend, seconds_wall: float, held_speed: float, step_s: float = 0.5) -> None:
+    """Feed the pace watch ``seconds_wall`` of wall time at ``held_speed`` x."""
+    wall = backend._pace_wall
+    for _ in range(int(round(seconds_wall / step_s))):
+        wall += step_s
+        backend._now += held_speed * step_s
+        backend._watch_pace(wall)
+    backend._pace_wall = wall
+
+
+@pytest.fixture
+async def paced():
+    fleet = StandInFleet({1: 0.0})
+    backend = MavlinkBackend(
+        fleet, picture=None, truth=None, speed_factor=4.0, sysids=(1,)  # type: ignore[arg-type]
+    )
+    backend._pace_wall = 1000.0
+    backend._watch_pace(backend._pace_wall)
+    return backend
+
+
+async def test_vehicles_holding_the_speed_factor_raise_nothing(paced):
+    _pace(paced, 20.0, held_speed=3.9)
+    assert paced.check() == []
+
+
+async def test_vehicles_falling_behind_are_reported_once_then_every_tenth_window(paced):
+    from mission.backends.mavlink import PACE_WINDOW_S
+
+    _pace(paced, 2 * PACE_WINDOW_S, held_speed=2.5)  # 0.62 of 4x: behind, not stopping
+    faults = paced.check()
+    assert [f.what for f in faults] == ["clock_behind"]
+    assert "hold 2.5x of speed 4x" in faults[0].detail
+    _pace(paced, 6 * PACE_WINDOW_S, held_speed=2.5)
+    assert paced.check() == []  # said once; again only at the tenth slow window
+
+
+async def test_far_behind_for_long_stops_the_run(paced):
+    from mission.backends.mavlink import PACE_STOP_WINDOWS, PACE_WINDOW_S
+    from mission.errors import RunFault
+
+    _pace(paced, (PACE_STOP_WINDOWS - 1) * PACE_WINDOW_S, held_speed=1.0)
+    paced.check()  # behind, but not yet for long enough
+    _pace(paced, PACE_WINDOW_S, held_speed=1.0)
+    with pytest.raises(RunFault, match=r"held only 1\.0x of speed 4x for 10 s"):
+        paced.check()
