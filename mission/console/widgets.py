@@ -28,7 +28,9 @@ def _num(x: float | None, fmt: str = ".2f") -> str:
 def row_cells(r: VehicleRow) -> tuple[Text | str, ...]:
     """The fleet-table cells of one vehicle (pure, for tests)."""
     link = Text(r.link, style="green" if r.link == "ok" else "bold red")
-    pos = "-" if r.position is None else "{:6.2f} {:6.2f} {:5.2f}".format(*r.position)
+    # decimetres and 0.1 m/s: finer is estimator noise, and every changed cell costs a
+    # table redraw on the GCS's loop
+    pos = "-" if r.position is None else "{:6.1f} {:6.1f} {:5.1f}".format(*r.position)
     armed = Text("yes", style="bold yellow") if r.armed else Text("no", style="dim")
     warn = Text(", ".join(r.warnings), style="bold red") if r.warnings else ""
     return (
@@ -39,7 +41,7 @@ def row_cells(r: VehicleRow) -> tuple[Text | str, ...]:
         armed,
         r.landed,
         pos,
-        _num(r.speed),
+        _num(r.speed, ".1f"),
         "-" if r.battery is None else f"{r.battery:.0%}",
         _num(r.vertex_distance),
         _num(r.downwash_s, ".1f"),

@@ -25,7 +25,7 @@ def test_rows_carry_distance_to_vertex_and_warnings():
     assert rows[1].link == "LOST" and rows[1].vertex_distance is None
     assert rows[1].warnings == ("link lost", "collision x2", "battery low")
     cells = row_cells(rows[0])
-    assert cells[3] == "Offboard" and cells[6] == "  1.00   1.00  9.00" and cells[9] == "1.00"
+    assert cells[3] == "Offboard" and cells[6] == "   1.0    1.0   9.0" and cells[9] == "1.00"
     assert str(row_cells(rows[1])[11]) == "link lost, collision x2, battery low"
 
 
