@@ -13,11 +13,12 @@ from typing import Any
 from tests.conftest import ROOT
 
 
-def scenario_file(tmp_path: Path, arena: str) -> Path:
-    """Fig. 7 (a long hunt) in an arena of its own, so its processes can be told apart."""
-    src = (ROOT / "mission" / "scenario" / "shipped" / "fig7.toml").read_text()
+def scenario_file(tmp_path: Path, arena: str, scenario: str = "fig7") -> Path:
+    """A shipped scenario (Fig. 7 by default: a long hunt) in an arena of its own, so that
+    its processes can be told apart."""
+    src = (ROOT / "mission" / "scenario" / "shipped" / f"{scenario}.toml").read_text()
     path = tmp_path / f"{arena}.toml"
-    path.write_text(src.replace('name = "fig7"', f'name = "{arena}"', 2))
+    path.write_text(src.replace(f'name = "{scenario}"', f'name = "{arena}"', 2))
     return path
 
 
@@ -38,7 +39,7 @@ def ours(arena: str) -> list[int]:
     return pids
 
 
-def start_run(tmp_path: Path, arena: str) -> subprocess.Popen:
+def start_run(tmp_path: Path, arena: str, scenario: str = "fig7") -> subprocess.Popen:
     out = tmp_path / "out"
     return subprocess.Popen(
         [
@@ -46,7 +47,7 @@ def start_run(tmp_path: Path, arena: str) -> subprocess.Popen:
             "-m",
             "mission",
             "run",
-            str(scenario_file(tmp_path, arena)),
+            str(scenario_file(tmp_path, arena, scenario)),
             "--out",
             str(out),
             "--no-plots",
@@ -58,17 +59,25 @@ def start_run(tmp_path: Path, arena: str) -> subprocess.Popen:
     )
 
 
-def wait_hunting(tmp_path: Path, proc: subprocess.Popen, timeout: float = 60.0) -> None:
-    """Until every vehicle has switched to offboard (the log says so)."""
+def wait_logged(
+    tmp_path: Path, proc: subprocess.Popen, marker: str, timeout: float = 60.0, count: int = 4
+) -> None:
+    """Until ``count`` vehicle logs hold ``marker`` (a STATUSTEXT the vehicle logs). The
+    logs are files the children write: polled, there is no event to await across them."""
     logs = tmp_path / "out" / "logs"
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         assert proc.poll() is None, proc.stderr.read()
         texts = [p.read_text(errors="replace") for p in logs.glob("vehicle*.log")]
-        if len(texts) == 4 and all("Mode: Offboard" in t for t in texts):
+        if sum(marker in t for t in texts) >= count:
             return
         time.sleep(0.1)
-    raise TimeoutError("the run never reached the hunt")
+    raise TimeoutError(f"the vehicles never logged {marker!r}")
+
+
+def wait_hunting(tmp_path: Path, proc: subprocess.Popen, timeout: float = 60.0) -> None:
+    """Until every vehicle has switched to offboard (the log says so)."""
+    wait_logged(tmp_path, proc, "Mode: Offboard", timeout)
 
 
 def ports_free() -> bool:

@@ -17,6 +17,7 @@ from tests.mission.run_helpers import (
     start_run,
     vehicle_log,
     wait_hunting,
+    wait_logged,
 )
 
 pytestmark = pytest.mark.timeout(150)
@@ -119,20 +120,31 @@ def test_the_world_killed_mid_hunt_holds_the_hunters_and_counts_the_time(tmp_pat
     assert ports_free()
 
 
-def test_ctrl_c_mid_hunt_writes_the_report_of_what_was_flown(tmp_path):
-    arena = "chaos-sigint"
-    proc = start_run(tmp_path, arena)
+@pytest.mark.parametrize(
+    "phase, marker, outcome",
+    [
+        ("takeoff", "Mode: Takeoff", "aborted"),
+        ("approach", "Mode: Offboard", "aborted"),
+        ("landing", "Mode: Land", "captured"),
+    ],
+)
+def test_ctrl_c_in_each_phase_writes_the_report_of_what_was_flown(
+    tmp_path, phase, marker, outcome
+):
+    arena = f"chaos-sigint-{phase}"
+    proc = start_run(tmp_path, arena, scenario="fig5" if phase == "landing" else "fig7")
     try:
-        wait_hunting(tmp_path, proc)
+        wait_logged(tmp_path, proc, marker, count=1)
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=30)
     finally:
         proc.kill()
     assert proc.returncode == 130, err
+    assert "Traceback" not in err
     r = report(tmp_path)
-    assert r["outcome"] == "aborted"
+    assert r["outcome"] == outcome
     assert [f["what"] for f in r["faults"]] == ["interrupted"]
-    assert (tmp_path / "out" / "trajectories.csv").stat().st_size > 100
+    assert (tmp_path / "out" / "trajectories.csv").exists()
     assert ours(arena) == []
     assert ports_free()
 
