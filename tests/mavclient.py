@@ -247,3 +247,21 @@ class RawPeer:
 
     def close(self) -> None:
         self.sock.close()
+
+
+def manual_control(sysid: int, x: int = 0, y: int = 0, z: int = 500, r: int = 0):
+    """A joystick frame as a GCS sends it: x pitch, y roll, r yaw in -1000..1000 and, as
+    PX4 reads it, z throttle in 0..1000 with 500 at the centre."""
+    return M.MAVLink_manual_control_message(sysid, x, y, z, r, 0)
+
+
+def takeoff_and_hold(c: MavClient, altitude: float, origin_alt: float = 488.0) -> None:
+    """Arm, NAV_TAKEOFF to ``altitude`` above home (at the origin) and wait for Hold."""
+    from protocol.px4 import FlightMode  # local: keep this module's imports minimal
+
+    assert c.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
+    nan = math.nan
+    result = c.command(M.MAV_CMD_NAV_TAKEOFF, nan, nan, nan, nan, nan, nan, origin_alt + altitude)
+    assert result == M.MAV_RESULT_ACCEPTED
+    c.wait("HEARTBEAT", 30, lambda h: h.custom_mode == FlightMode.TAKEOFF)
+    c.wait("HEARTBEAT", 60, lambda h: h.custom_mode == FlightMode.HOLD)
