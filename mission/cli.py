@@ -50,6 +50,28 @@ _SIGNING_HELP = (
 )
 
 
+_ZENOH_CONFIG_HELP = (
+    "zenoh config (JSON5) of the router this run hosts: authentication, access control, TLS. "
+    "The world and the vehicles use the client configs next to it (DIR/world.json5, "
+    "DIR/vehicle<sysid>.json5 or DIR/vehicle.json5); see examples/zenoh/secure/README.md"
+)
+
+
+def _zenoh_config(args: argparse.Namespace) -> Path | None:
+    """--zenoh-config as a path, checked to be a file (None when not given)."""
+    from mission.errors import UserError
+
+    value = getattr(args, "zenoh_config", None)
+    if not value:
+        return None
+    path = Path(value)
+    if not path.is_file():
+        raise UserError(f"--zenoh-config {value}: no such file")
+    if getattr(args, "inprocess", False):
+        raise UserError("--zenoh-config goes with SITL or --external runs (no zenoh in-process)")
+    return path
+
+
 def _signing_key(args: argparse.Namespace) -> bytes | None:
     """The key of --signing-key FILE, else of UAV_HUNT_SIGNING_KEY (hex), else None."""
     from mission.errors import UserError
@@ -105,6 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --external: what vehicles do after a fault or Ctrl-C (default hold)",
     )
     run.add_argument("--signing-key", metavar="FILE", help=_SIGNING_HELP)
+    run.add_argument("--zenoh-config", metavar="FILE", help=_ZENOH_CONFIG_HELP)
     run.add_argument("--no-plots", action="store_true")
     run.add_argument("--json", action="store_true", help="print the report as JSON")
 
@@ -150,19 +173,19 @@ def build_parser() -> argparse.ArgumentParser:
     con.add_argument("--connect", action="append", default=[], metavar="URL",
                      help="with --external: connection per vehicle (default PX4 SITL ports)")
     con.add_argument("--signing-key", metavar="FILE", help=_SIGNING_HELP)
+    con.add_argument("--zenoh-config", metavar="FILE", help=_ZENOH_CONFIG_HELP)
     con.add_argument("--no-plots", action="store_true")
 
     sub.add_parser("scenarios", help="list the shipped scenarios")
-    sub.add_parser("world", help="the world process (started by `run`)", add_help=False)
+    from mission.standalone import add_vehicles_parser, add_world_parser
+
+    add_world_parser(sub)
+    add_vehicles_parser(sub)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv[:1] == ["world"]:
-        from world_emulator import process as world_process
-
-        return world_process.main(argv[1:])
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=args.log_level, format="%(levelname)s %(name)s: %(message)s")
     from mission.errors import MissionError
@@ -178,6 +201,14 @@ def main(argv: list[str] | None = None) -> int:
             return _console(args)
         if args.command == "compare":
             return _compare(args)
+        if args.command == "world":
+            from mission.standalone import run_world
+
+            return run_world(args)
+        if args.command == "vehicles":
+            from mission.standalone import run_vehicles
+
+            return run_vehicles(args)
     except KeyboardInterrupt:
         print(f"\n{PROG}: interrupted; all processes stopped", file=sys.stderr)
         return 130
@@ -229,6 +260,7 @@ def _run(args) -> int:
         external_connections=tuple(args.connect),
         on_abort=args.on_abort,
         signing_key=_signing_key(args),
+        zenoh_config=_zenoh_config(args),
     )
     report = execute_run(scenario, options)
     if args.json:
@@ -264,6 +296,7 @@ def _console(args) -> int:
         progress=False,
         external_connections=tuple(args.connect),
         signing_key=_signing_key(args),
+        zenoh_config=_zenoh_config(args),
     )
     return run_console(scenario, options)
 
