@@ -564,7 +564,7 @@ class Commander:
         if action == 0:
             log.info("geofence breached (%s), GF_ACTION 0: nothing done", why)
             return
-        self.say(mavlink.MAV_SEVERITY_CRITICAL, f"Geofence breached: {why}{names.get(action, '')}")
+        self.say(mavlink.MAV_SEVERITY_CRITICAL, f"Geofence: {why}{names.get(action, '')}")
         if action == 1:
             return
         self.failsafe = True

@@ -69,14 +69,14 @@ class Geofence:
                 z += velocity[2] * -velocity[2] / (2.0 * acc)
         max_hor, max_ver = p["GF_MAX_HOR_DIST"], p["GF_MAX_VER_DIST"]
         if max_hor > 0 and math.hypot(x - home[0], y - home[1]) > max_hor:
-            return "maximum distance from home"
+            return "too far from home"
         if max_ver > 0 and home[2] - z > max_ver:
-            return "maximum altitude"
+            return "too high"
         inclusions = [zn for zn in self.zones if zn.inclusion]
         if inclusions and not any(zn.contains(x, y) for zn in inclusions):
-            return "outside the inclusion zone"
+            return "outside inclusion zone"
         if any(zn.contains(x, y) for zn in self.zones if not zn.inclusion):
-            return "inside an exclusion zone"
+            return "inside exclusion zone"
         return None
 
 

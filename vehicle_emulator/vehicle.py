@@ -161,8 +161,8 @@ class VehicleModel:
             return
         if impact_speed > self.params["SIM_CRASH_SPEED"] or upright < 0.5:
             self.commander.crash(
-                f"Crash: hit the ground at {impact_speed:.1f} m/s, tilt "
-                f"{math.degrees(math.acos(max(-1.0, min(1.0, upright)))):.0f} deg: motors stopped"
+                f"Crash: ground impact {impact_speed:.1f} m/s, tilt "
+                f"{math.degrees(math.acos(max(-1.0, min(1.0, upright)))):.0f} deg"
             )
 
     def _reset_integrators(self) -> None:

@@ -69,7 +69,7 @@ async def test_motor_off_crashes_and_the_gcs_sees_it(processes):
         s = await v.wait_for(lambda s: s.position[2] < 0.05 and not s.in_air, 10.0, "down")
         texts = [t.text for t in s.status_texts]
         assert "Failure injected: motor 1 off" in texts
-        assert any(t.startswith("Crash: hit the ground") for t in texts), texts
+        assert any(t.startswith("Crash: ground impact") for t in texts), texts
         assert not s.armed and s.position[2] == pytest.approx(0.0, abs=0.05)
 
 

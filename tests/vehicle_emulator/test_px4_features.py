@@ -74,7 +74,7 @@ def test_motor_off_crashes_the_vehicle():
     said = texts(v)
     assert "Failure injected: motor 1 off" in said
     assert "Critical failure detected: attitude" in said
-    assert any(t.startswith("Crash: hit the ground") for t in said), said
+    assert any(t.startswith("Crash: ground impact") for t in said), said
     assert v.state.position[2] == pytest.approx(0.0, abs=0.01)
     assert peak_speed > 3.0  # fell, not landed
     assert not c.armed and c.terminated and c.landed
@@ -201,7 +201,7 @@ def test_max_horizontal_distance_breach_holds():
     c.take_events()
     run(v, 6.0, lambda i: i % 25 or v.offboard_setpoint(TrajectorySetpoint(velocity=(4, 0, 0))))
     assert c.mode == FlightMode.HOLD
-    assert "Geofence breached: maximum distance from home, Hold" in texts(v)
+    assert "Geofence: too far from home, Hold" in texts(v)
     assert v.state.position[0] < 10.5
 
 
@@ -226,7 +226,7 @@ def test_uploaded_exclusion_polygon_triggers_gf_action_land():
     c.take_events()
     run(v, 8.0)
     assert c.mode == FlightMode.LAND
-    assert "Geofence breached: inside an exclusion zone, Land" in texts(v)
+    assert "Geofence: inside exclusion zone, Land" in texts(v)
     assert v.state.position[0] < 12.0
 
 
