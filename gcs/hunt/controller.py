@@ -59,6 +59,9 @@ def hunt_obstacles(obstacles: Sequence[ObstaclePayload]) -> tuple[Obstacle, ...]
 
 
 class HuntController:
+    """One GCS control tick: the strategy's setpoints, as position commands or (attitude
+    control) through the cascade PI into attitude + thrust, for the linked hunters."""
+
     def __init__(
         self,
         strategy: Strategy,

@@ -5,6 +5,12 @@ a free port); the world and each vehicle are child processes, clients of it.
 Children die with the launcher even if it is killed outright (Linux
 PR_SET_PDEATHSIG), and every exit path (normal end, Ctrl-C, a child's crash,
 a failed start) ends with no process and no port left behind.
+
+With a zenoh config for the router (``zenoh_config``, ``uav-hunt run --zenoh-config
+DIR/router.json5``: authentication, access control, TLS), each child also gets the client
+config of its role found next to it (``protocol.zenoh_session.role_config``: ``DIR/world.json5``,
+``DIR/vehicle<sysid>.json5`` or ``DIR/vehicle.json5``), with ``--zenoh-connect`` to the router.
+examples/zenoh/secure/ is such a set.
 """
 
 from __future__ import annotations
@@ -27,7 +33,15 @@ import zenoh
 
 from mission.errors import UserError
 from mission.scenario import Scenario
-from protocol.zenoh_session import ZenohOptions, close_quietly, host_router
+from protocol import keys
+from protocol.zenoh_session import (
+    ZenohConfigError,
+    ZenohOptions,
+    ZenohUnavailable,
+    close_quietly,
+    host_router,
+    role_config,
+)
 
 log = logging.getLogger(__name__)
 
@@ -52,6 +66,8 @@ def _die_with_parent() -> None:  # runs in the child between fork and exec
 
 @dataclass
 class Child:
+    """One process the launcher started: its name, its Popen, where its log goes."""
+
     name: str
     proc: subprocess.Popen
     log_path: Path
@@ -90,6 +106,7 @@ class Launcher:
     speed: float
     python: str = sys.executable
     children: list[Child] = field(default_factory=list)
+    zenoh_config: Path | None = None  # the router's zenoh config; role configs sit next to it
 
     def __post_init__(self) -> None:
         self.log_dir.mkdir(parents=True, exist_ok=True)
@@ -104,14 +121,29 @@ class Launcher:
         self.stop()
 
     # ---- starting -------------------------------------------------------------------------
-    def start_router(self) -> str:
-        self.router, self.endpoint = host_router()
+    def start_router(self, config_file: Path | None = None) -> str:
+        """Host the router (from ``config_file``, else ``self.zenoh_config``, if given)."""
+        if config_file is not None:
+            self.zenoh_config = config_file
+        try:
+            self.router, self.endpoint = host_router(config_file=self.zenoh_config)
+        except (ZenohConfigError, ZenohUnavailable) as exc:
+            raise LaunchError(f"zenoh router: {exc}") from None
         log.info("zenoh router on %s", self.endpoint)
         return self.endpoint
 
-    def zenoh_args(self) -> list[str]:
-        """The children's zenoh flags: connect to this launcher's router."""
-        return ZenohOptions(connect=(self.endpoint,)).to_argv() if self.endpoint else []
+    def zenoh_args(self, role: str | None = None, ident: int | None = None) -> list[str]:
+        """A child's zenoh flags: connect to this launcher's router, with the client config
+        of its ``role`` (and instance ``ident``) when the router's config has one next to it."""
+        if not self.endpoint:
+            return []
+        config = None
+        if role is not None and self.zenoh_config is not None:
+            config = role_config(self.zenoh_config, role, ident)
+            if config is None:
+                log.warning("no zenoh config for %s next to %s: it connects without one",
+                            role if ident is None else f"{role} {ident}", self.zenoh_config)
+        return ZenohOptions(connect=(self.endpoint,), config_file=config).to_argv()
 
     def _spawn(self, name: str, args: Sequence[str], instance: int | None = None) -> Child:
         path = self.log_dir / f"{name}.log"
@@ -146,7 +178,7 @@ class Launcher:
                 str(self.speed),
                 "--log-level",
                 "INFO",
-                *self.zenoh_args(),
+                *self.zenoh_args(keys.ROLE_WORLD),
             ],
         )
 
@@ -181,7 +213,7 @@ class Launcher:
             self.arena,
             "--log-level",
             "INFO",
-            *self.zenoh_args(),
+            *self.zenoh_args(keys.ROLE_VEHICLE, instance + 1),
         ]
         for name, value in (params or {}).items():
             args += ["--param", f"{name}={value}"]
@@ -229,14 +261,22 @@ class Launcher:
 
 
 def launch(
-    scenario: Scenario, out_dir: Path, *, vehicles: bool = True, signing_key: bytes | None = None
+    scenario: Scenario,
+    out_dir: Path,
+    *,
+    vehicles: bool = True,
+    signing_key: bytes | None = None,
+    zenoh_config: Path | None = None,
 ) -> Launcher:
     """Start a scenario's router, world and (unless ``vehicles`` is False) vehicles,
-    which sign with ``signing_key`` if given.
+    which sign with ``signing_key`` if given. ``zenoh_config``: the router's zenoh config
+    (role configs next to it, see the module doc).
 
     Logs go to ``out_dir/logs``; on any failure everything started is stopped again.
     """
-    launcher = Launcher(out_dir / "logs", scenario.arena.name, scenario.speed_factor)
+    launcher = Launcher(
+        out_dir / "logs", scenario.arena.name, scenario.speed_factor, zenoh_config=zenoh_config
+    )
     try:
         launcher.start_router()
         launcher.start_world(world_dict(scenario))
