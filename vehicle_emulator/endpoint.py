@@ -601,7 +601,7 @@ class MessageHandler:
             mid = int(p[0])
             iv = 1e6 if mid == M.MAVLINK_MSG_ID_HEARTBEAT else link.streams.interval_us(mid)
             return cmdr.ACCEPTED, lambda: link.send(
-                M.MAVLink_message_interval_message(mid, int(iv))
+                M.MAVLink_message_interval_message(mid, int(round(iv)))
             )
         return cmdr.UNSUPPORTED, None
 
