@@ -38,7 +38,7 @@ def _speed(text: str) -> float:
         raise argparse.ArgumentTypeError(str(e)) from None
 
 
-def add_world_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def add_world_parser(sub: argparse._SubParsersAction) -> None:
     world = sub.add_parser(
         "world", help="publish a scenario's target and obstacles over zenoh (foreground)"
     )
@@ -48,7 +48,7 @@ def add_world_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[t
     add_zenoh_arguments(world)
 
 
-def add_vehicles_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def add_vehicles_parser(sub: argparse._SubParsersAction) -> None:
     veh = sub.add_parser(
         "vehicles", help="start a scenario's vehicle processes and their router (foreground)"
     )
