@@ -50,6 +50,9 @@ class RunOptions:
     on_abort: AbortAction = "hold"  # external vehicles after a fault or Ctrl-C
     # MAVLink 2 signing key (32 bytes): the fleet signs with it, the vehicles started get it.
     signing_key: bytes | None = field(default=None, repr=False)
+    # zenoh config of the router the run hosts; the children's role configs sit next to it
+    # (mission.backends.launcher; e.g. examples/zenoh/secure/router.json5). None: no auth, no ACL.
+    zenoh_config: Path | None = None
 
 
 def speed_policy(
@@ -129,7 +132,11 @@ async def open_backend(scenario: Scenario, options: RunOptions) -> Backend:
 
     out = options.out_dir
     launcher = launch(
-        scenario, out, vehicles=options.mode == "sitl", signing_key=options.signing_key
+        scenario,
+        out,
+        vehicles=options.mode == "sitl",
+        signing_key=options.signing_key,
+        zenoh_config=options.zenoh_config,
     )
     try:
         k = scenario.speed_factor

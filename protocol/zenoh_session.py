@@ -23,6 +23,16 @@ port refuses, within that timeout (3 s) when something accepts and never answers
 ``open_session`` turns that into ``ZenohUnavailable``, which a caller can catch and log once.
 Once open, a client reconnects by itself when its router comes back.
 
+Relative file paths inside a config file (the user/password dictionary, TLS certificates and
+keys, public-key files: ``PATH_KEYS``) are resolved against the directory of that file, so a
+configuration works from any working directory.
+
+A router that ``host_router`` opens from a config file listens on 127.0.0.1 at a free port, with
+the protocol of the file's first listen endpoint (``tls/...`` for a TLS router; ``tcp``
+otherwise). Its children find their own client configs next to it (``role_config``): for a
+router config ``DIR/router.json5``, the world uses ``DIR/world.json5`` and vehicle N uses
+``DIR/vehicleN.json5``, else ``DIR/vehicle.json5`` (examples/zenoh/secure/ ships such a set).
+
 Sessions must be closed (a process may hang at exit otherwise): use ``session_scope`` or
 ``close_quietly``.
 """
@@ -46,6 +56,20 @@ log = logging.getLogger(__name__)
 LOOPBACK = "127.0.0.1"
 DEFAULT_ENDPOINT = f"tcp/{LOOPBACK}:7447"
 DEFAULT_CONNECT_TIMEOUT_S = 3.0
+
+
+# Config keys whose values are file paths: relative ones are resolved against the config file.
+PATH_KEYS = (
+    "transport/auth/usrpwd/dictionary_file",
+    "transport/auth/pubkey/public_key_file",
+    "transport/auth/pubkey/private_key_file",
+    "transport/auth/pubkey/known_keys_file",
+    "transport/link/tls/root_ca_certificate",
+    "transport/link/tls/listen_private_key",
+    "transport/link/tls/listen_certificate",
+    "transport/link/tls/connect_private_key",
+    "transport/link/tls/connect_certificate",
+)
 
 
 class ZenohUnavailable(RuntimeError):
@@ -125,6 +149,18 @@ def _unset(config: zenoh.Config, key: str) -> bool:
         return True
 
 
+def _resolve_paths(config: zenoh.Config, file: Path) -> None:
+    """Make the relative file paths of a config (``PATH_KEYS``) relative to its file."""
+    base = file.resolve().parent
+    for key in PATH_KEYS:
+        try:
+            value = json.loads(config.get_json(key))
+        except (zenoh.ZError, ValueError):
+            continue
+        if isinstance(value, str) and value and not Path(value).is_absolute():
+            config.insert_json5(key, json.dumps(str(base / value)))
+
+
 def build_config(
     options: ZenohOptions | argparse.Namespace | None = None,
     *,
@@ -152,6 +188,7 @@ def build_config(
         except zenoh.ZError as exc:
             first = str(exc).strip().split(" at /")[0]
             raise ZenohConfigError(f"zenoh config {file}: {first}") from None
+        _resolve_paths(config, file)
     else:
         config = zenoh.Config()
 
@@ -230,18 +267,46 @@ def free_tcp_port(host: str = LOOPBACK) -> int:
         return int(s.getsockname()[1])
 
 
-def host_router(port: int | None = None, *, attempts: int = 5) -> tuple[zenoh.Session, str]:
-    """Open a router-mode session listening on tcp/127.0.0.1:PORT (a free one when None).
+def _listen_protocol(config_file: Path | None) -> str:
+    """The protocol of a config file's first listen endpoint (``tcp`` when it names none)."""
+    if config_file is None:
+        return "tcp"
+    config = build_config(config_file=config_file, mode="router")
+    try:
+        endpoints = json.loads(config.get_json("listen/endpoints"))
+    except (zenoh.ZError, ValueError):
+        endpoints = None
+    if isinstance(endpoints, dict):  # per-mode lists: {"router": [...], ...}
+        endpoints = endpoints.get("router")
+    if isinstance(endpoints, list) and endpoints and isinstance(endpoints[0], str):
+        return endpoints[0].split("/", 1)[0]
+    return "tcp"
 
-    Returns the session and the endpoint children connect to. Raises ZenohUnavailable when
-    the port cannot be bound.
+
+def host_router(
+    port: int | None = None,
+    *,
+    attempts: int = 5,
+    config_file: str | Path | None = None,
+) -> tuple[zenoh.Session, str]:
+    """Open a router-mode session listening on PROTO/127.0.0.1:PORT (a free port when None).
+
+    PROTO is ``tcp``, or the protocol of the first listen endpoint of ``config_file`` (a zenoh
+    config for the router: authentication, access control, TLS; its listen endpoints are
+    replaced by this one, its connect endpoints kept). Returns the session and the endpoint
+    children connect to. Raises ZenohUnavailable when the port cannot be bound,
+    ZenohConfigError for a bad config file.
     """
+    file = Path(config_file) if config_file is not None else None
+    protocol = _listen_protocol(file)
     last: ZenohUnavailable | None = None
     for _ in range(attempts if port is None else 1):
         chosen = free_tcp_port() if port is None else port
-        endpoint = f"tcp/{LOOPBACK}:{chosen}"
+        endpoint = f"{protocol}/{LOOPBACK}:{chosen}"
         try:
-            session = open_session(mode="router", listen=[endpoint], connect=[])
+            session = open_session(
+                mode="router", listen=[endpoint], connect=[], config_file=file
+            )
         except ZenohUnavailable as exc:  # lost the race for the port: pick another one
             last = exc
             continue
@@ -249,6 +314,20 @@ def host_router(port: int | None = None, *, attempts: int = 5) -> tuple[zenoh.Se
         return session, endpoint
     assert last is not None
     raise last
+
+
+def role_config(router_config: str | Path, role: str, ident: int | None = None) -> Path | None:
+    """The client config of ``role`` (instance ``ident``) next to a router config, if any.
+
+    ``DIR/<role><ident>.json5`` when it exists, else ``DIR/<role>.json5``, else None (the
+    child then gets only the router's endpoint).
+    """
+    folder = Path(router_config).parent
+    names = ([f"{role}{ident}.json5"] if ident is not None else []) + [f"{role}.json5"]
+    for name in names:
+        if (folder / name).is_file():
+            return folder / name
+    return None
 
 
 def close_quietly(session: zenoh.Session | None) -> None:
