@@ -19,6 +19,12 @@ Shapes and orientations (ENU, z up):
   ``(0, +-1/phi, +-phi)``, ``(+-1/phi, +-phi, 0)``, ``(+-phi, 0, +-1/phi)``
   times ``l`` (circumradius already ``l sqrt(3)``). Its edge is ``1.24 l``:
   with ``l = 1`` the hunters sit closer than a typical avoidance radius.
+- ``cube_tilted``, ``icosahedron_tilted``, ``dodecahedron_tilted``: the same solids
+  turned (about z, then tilted about y, :data:`TILTS`) so that no vertex is above
+  another: the smallest horizontal gap between two vertices is 1.17 l, 0.71 l and
+  0.64 l (the upright cube and dodecahedron stack pairs 2 l apart, the icosahedron its
+  poles). For large swarms: no hunter holds its vertex in another's downwash, and
+  hunters landing straight down from their vertices do not land on each other.
 - ``spread`` (any n >= 1): a Fibonacci sphere, an even spread; n = 1 is one
   point straight above the target.
 - ``auto``: the platonic solid for n in {4, 6, 8, 12, 20}, else ``spread``.
@@ -40,8 +46,16 @@ PLATONIC_SIZES: dict[str, int] = {
     "icosahedron": 12,
     "dodecahedron": 20,
 }
-SHAPES: tuple[str, ...] = ("auto", "spread", *PLATONIC_SIZES)
 _AUTO_BY_N = {n: name for name, n in PLATONIC_SIZES.items()}
+# (yaw about z, then tilt about y), degrees: found by a search over both angles for the
+# largest smallest horizontal gap between two vertices (rounded to 0.1 degree)
+TILTS: dict[str, tuple[str, float, float]] = {
+    "cube_tilted": ("cube", 35.7, 35.9),
+    "icosahedron_tilted": ("icosahedron", 143.7, 11.9),
+    "dodecahedron_tilted": ("dodecahedron", 179.6, 31.8),
+}
+PLATONIC_SIZES.update({name: PLATONIC_SIZES[base] for name, (base, _, _) in TILTS.items()})
+SHAPES: tuple[str, ...] = ("auto", "spread", *PLATONIC_SIZES)
 
 
 def _tetrahedron() -> np.ndarray:
@@ -81,6 +95,16 @@ def _dodecahedron() -> np.ndarray:
             rest.append([s1 * a, s2 * b, 0.0])
             rest.append([s1 * b, 0.0, s2 * a])
     return np.vstack([_cube(), np.array(rest)])
+
+
+def _tilted(name: str) -> np.ndarray:
+    base, yaw, tilt = TILTS[name]
+    c, s = np.cos(np.deg2rad(yaw)), np.sin(np.deg2rad(yaw))
+    rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    c, s = np.cos(np.deg2rad(tilt)), np.sin(np.deg2rad(tilt))
+    ry = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    unit: np.ndarray = _UNIT[base]() @ (ry @ rz).T
+    return unit
 
 
 def _spread(n: int) -> np.ndarray:
@@ -128,7 +152,12 @@ def formation_offsets(shape: str, n: int, size: float = 1.0) -> np.ndarray:
     if not np.isfinite(size) or size <= 0.0:
         raise ValueError(f"formation size must be a positive number of metres, got {size!r}")
     name = resolve_shape(shape, n)
-    unit = _spread(int(n)) if name == "spread" else _UNIT[name]()
+    if name == "spread":
+        unit = _spread(int(n))
+    elif name in TILTS:
+        unit = _tilted(name)
+    else:
+        unit = _UNIT[name]()
     return unit * float(size)
 
 

@@ -137,7 +137,7 @@ ERRORS = [
         "formation.shape",
         "blob",
         "formation.shape: unknown shape 'blob' (choose auto, spread, tetrahedron, octahedron, "
-        "cube, icosahedron, dodecahedron)",
+        "cube, icosahedron, dodecahedron, cube_tilted, icosahedron_tilted, dodecahedron_tilted)",
     ),
     (
         "formation.shape",
