@@ -306,6 +306,20 @@ class Commander:
             return TEMPORARILY_REJECTED
         return DENIED
 
+    def set_base_mode(self, base: int, state: RigidBodyState, now: float) -> int:
+        """DO_SET_MODE without MAV_MODE_FLAG_CUSTOM_MODE_ENABLED: PX4's commander reads the
+        base mode flags (AUTO: Mission; MANUAL_INPUT with GUIDED: Position, with STABILIZE:
+        Stabilized, else Manual). MAVProxy's numeric ``mode 4`` sends this."""
+        if base & mavlink.MAV_MODE_FLAG_AUTO_ENABLED:
+            return self.set_mode(MainMode.AUTO, AutoSubMode.MISSION, state, now)
+        if base & mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED:
+            if base & mavlink.MAV_MODE_FLAG_GUIDED_ENABLED:
+                return self.set_mode(MainMode.POSCTL, 0, state, now)
+            if base & mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED:
+                return self.set_mode(MainMode.STABILIZED, 0, state, now)
+            return self.set_mode(MainMode.MANUAL, 0, state, now)
+        return DENIED
+
     def do_orbit(
         self,
         state: RigidBodyState,

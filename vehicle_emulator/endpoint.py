@@ -563,7 +563,7 @@ class MessageHandler:
             if not (math.isfinite(p[0]) and math.isfinite(p[1])):
                 return cmdr.DENIED, None
             if not int(p[0]) & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
-                return cmdr.DENIED, None
+                return c.set_base_mode(int(p[0]), s, now), None
             sub = int(p[2]) if math.isfinite(p[2]) else 0  # PX4 casts an unset (NaN) sub to 0
             return c.set_mode(int(p[1]), sub, s, now), None
         if command == M.MAV_CMD_DO_REPOSITION:

@@ -96,7 +96,17 @@ def test_mavproxy_params_arm_takeoff_land(processes, tmp_path):
         vehicle.wait("ATTITUDE", 20, lambda m: m.time_boot_ms / 1000 > start + 3.0)
         lp = vehicle.wait("LOCAL_POSITION_NED", 5)
         assert -lp.z == pytest.approx(4.0, abs=0.3)
-        mp.type("long NAV_LAND")  # (MAVProxy 1.8.75 "mode LAND" fails on PX4 mode tuples)
+        # MAVProxy 1.8.75's "mode LAND" hands pymavlink's PX4 mode tuple (base 29, main 4,
+        # sub 6) to set_mode() as if it were a number: packing DO_SET_MODE fails in the
+        # client and nothing is sent, whatever the vehicle (PX4 SITL alike).
+        mp.type("mode LAND")
+        mp.expect("ERROR in command ['LAND']: required argument is not a float")
+        t0 = vehicle.boot_s()
+        vehicle.wait("ATTITUDE", 10, lambda m: m.time_boot_ms / 1000 > t0 + 1.0)
+        assert vehicle.wait("HEARTBEAT", 5).custom_mode == FlightMode.HOLD
+        # The same tuple spelled out as DO_SET_MODE, as PX4 takes it.
+        mp.type("long DO_SET_MODE 29 4 6")
+        mp.expect("DO_SET_MODE: ACCEPTED")
         vehicle.wait("HEARTBEAT", 20, lambda h: h.custom_mode == FlightMode.LAND)
         vehicle.wait("HEARTBEAT", 60, lambda h: not h.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED)
         mp.expect("DISARMED")

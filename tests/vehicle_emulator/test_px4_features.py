@@ -245,3 +245,16 @@ def test_highres_imu_measures_gravity_in_hover():
     assert m.pressure_alt == pytest.approx(493.0, abs=0.1)
     assert m.abs_pressure == pytest.approx(955.0, abs=2.0)
     assert math.hypot(m.xmag, m.ymag, m.zmag) == pytest.approx(0.48, abs=0.02)
+
+
+def test_do_set_mode_with_base_mode_flags_only_as_px4():
+    # MAVProxy's numeric "mode 4" sends DO_SET_MODE(4, 0, 0): PX4 reads AUTO -> Mission.
+    v = hover()
+    c = v.commander
+    assert c.set_base_mode(M.MAV_MODE_FLAG_AUTO_ENABLED, v.state, v.now) == TEMPORARILY_REJECTED
+    assert "Mission rejected: no mission" in texts(v)  # armed, no mission: as PX4
+    manual_guided = M.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED | M.MAV_MODE_FLAG_GUIDED_ENABLED
+    c.manual_input(v.now, 0, 0, 500, 0)
+    assert c.set_base_mode(manual_guided, v.state, v.now) == ACCEPTED
+    assert c.mode == FlightMode.POSCTL
+    assert c.set_base_mode(0, v.state, v.now) == DENIED
