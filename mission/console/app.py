@@ -39,6 +39,13 @@ from mission.run import RunOptions
 from mission.scenario import Scenario
 
 REDRAW_HZ = 8.0  # the issue asks >= 5 Hz; each redraw costs the GCS loop a few ms
+LARGE_FLEET_REDRAW_HZ = 5.0  # above LARGE_FLEET vehicles: the table is the costly part
+LARGE_FLEET = 8
+LARGE_FLEET_TABLE_EVERY = 3  # redraws per fleet-table update above LARGE_FLEET (~1.7 Hz)
+
+
+def redraw_hz(vehicles: int) -> float:
+    return REDRAW_HZ if vehicles <= LARGE_FLEET else LARGE_FLEET_REDRAW_HZ
 
 
 class ConfirmScreen(ModalScreen[bool]):
@@ -247,6 +254,7 @@ class ConsoleApp(App):
         self.redraw_times: deque[float] = deque(maxlen=200)
         self.report: dict | None = None
         self.messages: list[str] = []  # what went to the one-line message area
+        self._redraws = 0
 
     # ---- layout ---------------------------------------------------------------------------
     def compose(self) -> ComposeResult:
@@ -284,7 +292,7 @@ class ConsoleApp(App):
             return
         self.refresh_view()
         self.fleet.focus()
-        self.set_interval(1.0 / REDRAW_HZ, self.refresh_view)
+        self.set_interval(1.0 / redraw_hz(len(self.session.sysids)), self.refresh_view)
         self.ready.set()
 
     # ---- redraw ---------------------------------------------------------------------------
@@ -301,7 +309,11 @@ class ConsoleApp(App):
             self._say(text, style)
         view = s.view()
         self.last_view = view
-        self.fleet.show(view.rows)
+        self._redraws += 1
+        # A DataTable redraws every visible row when one cell changes: on a large fleet it
+        # is the costliest widget for the GCS loop, so it is updated less often there.
+        if len(view.rows) <= LARGE_FLEET or self._redraws % LARGE_FLEET_TABLE_EVERY == 1:
+            self.fleet.show(view.rows)
         self.map_view.show(view.map)
         self.hunt_panel.show(view.hunt)
         self.redraw_times.append(time.monotonic())
