@@ -36,6 +36,7 @@ class LossyLink:
     _vehicle: tuple[str, int] | None = None
     _to_gcs: asyncio.DatagramTransport | None = None
     _to_vehicle: asyncio.DatagramTransport | None = None
+    _pending: set[asyncio.TimerHandle] = field(default_factory=set)
 
     def _deliver(self, transport: asyncio.DatagramTransport, data: bytes, addr, stats) -> None:
         if self.rng.random() < self.loss:
@@ -43,11 +44,25 @@ class LossyLink:
             return
         stats.forwarded += 1
         delay = self.rng.uniform(0.0, self.jitter_s) if self.jitter_s > 0 else 0.0
-        loop = asyncio.get_running_loop()
-        if delay > 0:
-            loop.call_later(delay, transport.sendto, data, addr)
-        else:
-            transport.sendto(data, addr)
+        if delay <= 0:
+            self._send(transport, data, addr)
+            return
+        handle: asyncio.TimerHandle
+
+        def later() -> None:
+            self._pending.discard(handle)
+            self._send(transport, data, addr)
+
+        handle = asyncio.get_running_loop().call_later(delay, later)
+        self._pending.add(handle)
+
+    @staticmethod
+    def _send(transport: asyncio.DatagramTransport, data: bytes, addr) -> None:
+        if not transport.is_closing():
+            try:
+                transport.sendto(data, addr)
+            except OSError:
+                pass  # the far end is gone (a vehicle stopped): as a radio, drop it
 
     async def start(self) -> None:
         loop = asyncio.get_running_loop()
@@ -57,21 +72,27 @@ class LossyLink:
             def datagram_received(self, data: bytes, addr) -> None:
                 link._vehicle = addr
                 if link._to_gcs is not None:
-                    link._deliver(link._to_gcs, data, None, link.up)
+                    link._deliver(link._to_gcs, data, ("127.0.0.1", link.gcs_port), link.up)
 
         class FromGcs(asyncio.DatagramProtocol):
             def datagram_received(self, data: bytes, addr) -> None:
+                if addr[1] != link.gcs_port:
+                    return  # only the GCS talks to this side
                 if link._vehicle is not None and link._to_vehicle is not None:
                     link._deliver(link._to_vehicle, data, link._vehicle, link.down)
 
         self._to_vehicle, _ = await loop.create_datagram_endpoint(
             FromVehicle, local_addr=("127.0.0.1", self.listen_port)
         )
+        # Unconnected (sendto): a GCS that has closed its port is not an error here.
         self._to_gcs, _ = await loop.create_datagram_endpoint(
-            FromGcs, remote_addr=("127.0.0.1", self.gcs_port)
+            FromGcs, local_addr=("127.0.0.1", 0)
         )
 
     def close(self) -> None:
+        for handle in self._pending:
+            handle.cancel()
+        self._pending.clear()
         for t in (self._to_vehicle, self._to_gcs):
             if t is not None:
                 t.close()
