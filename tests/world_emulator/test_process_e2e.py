@@ -290,10 +290,14 @@ def test_malformed_payloads_are_ignored_and_the_last_good_value_kept(client, are
     publisher.put(keys.target_key(arena, "0"), encode(TargetSample(2.0, "other", (9, 9, 9))))
     publisher.put(keys.truth_key(arena, 1), encode(VehicleTruth(2.0, 5, (9, 9, 9))))
 
+    # The same good target sample heard again (all_good repeats it) is refused as not
+    # newer, and counted apart: the malformed ones are the rest.
     expected = 2 * len(GARBAGE) + 1
-    snap = picture.wait_until(lambda s: s.rejected >= expected, 5.0)
+    snap = picture.wait_until(
+        lambda s: s.rejected - picture.state.implausible >= expected, 5.0
+    )
     assert snap is not None, picture.rejected
-    assert snap.rejected == expected
+    assert snap.rejected - picture.state.implausible == expected
     assert snap.target().sample == target
     assert snap.obstacle("pillar").obstacle == pillar
     assert wait_for(lambda: link.rejected >= 2 * len(GARBAGE) + 1, 5.0)
