@@ -24,7 +24,9 @@ at a fraction of the search box per axis, positions clipped to the search
 box (start/goal bounding box plus a margin, intersected with the arena) with
 the velocity component zeroed at a wall. One particle per hunter is seeded
 with the straight line. Early stop once every hunter's best is feasible and
-has improved by less than ``tol`` for ``patience`` iterations.
+has improved by less than ``tol`` for ``patience`` iterations; a hunter that gets there
+before the others leaves the swarm (the arrays shrink), so late iterations cost only the
+hunters still searching.
 
 Exact shortcut: when a hunter's straight line is feasible it is the global
 optimum of this cost (``L >= |goal - start|`` and ``violation >= 0``), so that
@@ -42,7 +44,9 @@ from scipy.interpolate import CubicSpline
 
 from gcs.hunt.obstacles import (
     DEFAULT_MARGIN,
+    Cylinder,
     Obstacle,
+    Sphere,
     inflate_all,
     penetration,
 )
@@ -141,14 +145,60 @@ class PlanResult:
         return float(sum(p.length for p in self.paths))
 
 
+def _aabb(obstacle: Obstacle) -> tuple[np.ndarray, np.ndarray]:
+    """Axis-aligned bounding box (lower (3,), upper (3,)) of an obstacle."""
+    if isinstance(obstacle, Cylinder):
+        cx, cy = obstacle.center
+        r = obstacle.radius
+        return (np.array([cx - r, cy - r, obstacle.base]),
+                np.array([cx + r, cy + r, obstacle.base + obstacle.height]))
+    c = np.asarray(obstacle.center, dtype=float)
+    half = np.full(3, obstacle.radius) if isinstance(obstacle, Sphere) else np.asarray(
+        obstacle.half_sizes, dtype=float)
+    return c - half, c + half
+
+
+def _penetration_xyz(obstacle: Obstacle, x: np.ndarray, y: np.ndarray,
+                     z: np.ndarray) -> np.ndarray:
+    """:func:`gcs.hunt.obstacles.penetration` on separate coordinate arrays (contiguous
+    slabs instead of a strided (..., 3) view)."""
+    if isinstance(obstacle, Cylinder):
+        dx = x - obstacle.center[0]
+        dy = y - obstacle.center[1]
+        rel = np.sqrt(dx * dx + dy * dy)
+        rel *= -1.0 / obstacle.radius
+        rel += 1.0
+        np.maximum(rel, 0.0, out=rel)
+        rel *= (z >= obstacle.base) & (z <= obstacle.base + obstacle.height)
+        return rel
+    if isinstance(obstacle, Sphere):
+        cx, cy, cz = obstacle.center
+        dx, dy, dz = x - cx, y - cy, z - cz
+        d = np.sqrt(dx * dx + dy * dy + dz * dz)
+        d *= -1.0 / obstacle.radius
+        d += 1.0
+        return np.maximum(d, 0.0, out=d)
+    cx, cy, cz = obstacle.center
+    hx, hy, hz = obstacle.half_sizes
+    rel = np.maximum(np.maximum(np.abs(x - cx) / hx, np.abs(y - cy) / hy), np.abs(z - cz) / hz)
+    rel *= -1.0
+    rel += 1.0
+    return np.maximum(rel, 0.0, out=rel)
+
+
 def _evaluate(
     x: np.ndarray,
     inner: np.ndarray,
     fixed: np.ndarray,
     obstacles: Sequence[Obstacle],
     beta: float,
+    boxes: Sequence[tuple[np.ndarray, np.ndarray]] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Cost, length, violation (H, P) for particles x (n, 3, H, P)."""
+    """Cost, length, violation (H, P) for particles x (n, 3, H, P).
+
+    Each obstacle's penetration is computed only for the hunters whose samples' bounding
+    box meets the obstacle's (``boxes``: the obstacles' bounding boxes, from
+    :func:`_aabb`): elsewhere it is exactly zero, so the result is the same."""
     n = x.shape[0]
     m = inner.shape[0]
     pts = (inner @ x.reshape(n, -1)).reshape((m, *x.shape[1:]))
@@ -160,9 +210,24 @@ def _evaluate(
     length = seg.sum(axis=0)
     viol = np.zeros_like(length)
     if obstacles:
-        pts_last = np.moveaxis(pts, 1, -1)  # (M, H, P, 3) view
-        for obstacle in obstacles:
-            viol += penetration(obstacle, pts_last).mean(axis=0)
+        if boxes is None:
+            boxes = [_aabb(o) for o in obstacles]
+        lo = pts.min(axis=0).min(axis=-1)  # (3, H): each hunter's samples, all particles
+        hi = pts.max(axis=0).max(axis=-1)
+        n_h = pts.shape[2]
+        for obstacle, (o_lo, o_hi) in zip(obstacles, boxes, strict=True):
+            near = np.all((lo <= o_hi[:, None]) & (hi >= o_lo[:, None]), axis=0)
+            if not near.any():
+                continue
+            if near.all():
+                sub = pts
+                pen = _penetration_xyz(obstacle, sub[:, 0], sub[:, 1], sub[:, 2])
+                viol += pen.mean(axis=0)
+            else:
+                idx = np.flatnonzero(near)
+                sub = pts[:, :, idx, :] if idx.size < n_h else pts
+                pen = _penetration_xyz(obstacle, sub[:, 0], sub[:, 1], sub[:, 2])
+                viol[idx] += pen.mean(axis=0)
     return length * (1.0 + beta * viol), length, viol
 
 
@@ -273,7 +338,8 @@ def _optimise(
     np.clip(x, lo_b, hi_b, out=x)
     v = np.zeros_like(x)
 
-    cost, _, viol = _evaluate(x, inner, fixed, obs, params.beta)
+    boxes = [_aabb(o) for o in obs]
+    cost, _, viol = _evaluate(x, inner, fixed, obs, params.beta, boxes)
     pbest, pbest_cost, pbest_viol = x.copy(), cost.copy(), viol.copy()
     g = np.argmin(pbest_cost, axis=1)  # (H,)
     hr = np.arange(n_h)
@@ -281,6 +347,10 @@ def _optimise(
     gbest = pbest[:, :, hr, g]  # (n, 3, H)
     stall = np.zeros(n_h, dtype=int)
 
+    # a hunter whose best is feasible and stalled is done: its best is kept and it leaves
+    # the swarm (the arrays shrink), so the last iterations cost only the hard hunters
+    result = np.empty_like(gbest)
+    alive = np.arange(n_h)
     iterations = 0
     for _ in range(params.max_iter):
         iterations += 1
@@ -295,7 +365,7 @@ def _optimise(
         np.clip(x, lo_b, hi_b, out=x)
         v[wall] = 0.0
 
-        cost, _, viol = _evaluate(x, inner, fixed, obs, params.beta)
+        cost, _, viol = _evaluate(x, inner, fixed, obs, params.beta, boxes)
         better = cost < pbest_cost
         pbest_cost = np.where(better, cost, pbest_cost)
         pbest_viol = np.where(better, viol, pbest_viol)
@@ -307,9 +377,21 @@ def _optimise(
         stall = np.where(improved, 0, stall + 1)
         gbest_cost, gbest_viol = new_cost, pbest_viol[hr, g]
         gbest = pbest[:, :, hr, g]
-        if np.all((gbest_viol == 0.0) & (stall >= params.patience)):
+        done = (gbest_viol == 0.0) & (stall >= params.patience)
+        if done.all():
             break
-    return np.transpose(gbest, (2, 0, 1)).copy(), iterations
+        if done.any():
+            result[:, :, alive[done]] = gbest[:, :, done]
+            keep = ~done
+            alive = alive[keep]
+            x, v, pbest = x[:, :, keep], v[:, :, keep], pbest[:, :, keep]
+            pbest_cost, pbest_viol = pbest_cost[keep], pbest_viol[keep]
+            gbest, gbest_cost, gbest_viol = gbest[:, :, keep], gbest_cost[keep], gbest_viol[keep]
+            stall, fixed = stall[keep], fixed[:, :, keep]
+            lo_b, hi_b, v_max = lo_b[:, :, keep], hi_b[:, :, keep], v_max[:, :, keep]
+            hr = np.arange(alive.size)
+    result[:, :, alive] = gbest
+    return np.transpose(result, (2, 0, 1)).copy(), iterations
 
 
 def plan_path(
