@@ -12,8 +12,8 @@ swarm scenarios' five pillars (r 0.4 m, h 14 m, ring of 6.5 m) and sphere (r 0.6
 for 4, a 64-point spread of size 3 m for 64), with and without the obstacles. Prints the
 median and 90th-percentile wall time per replan over ``--repeats`` replans, each with its
 own Generator drawn from one fixed seed, plus the total path length, how many paths are
-feasible, how many hunters PSO optimised (the rest fly their feasible straight line) and
-the PSO iterations.
+feasible and the PSO iterations; ``cpu ms`` is the median process CPU time per replan
+(what a replan costs on a shared machine, where wall time also counts the neighbours).
 """
 
 from __future__ import annotations
@@ -78,18 +78,19 @@ def replan(starts: np.ndarray, obstacles, rng: np.random.Generator,
 
 def measure(args, master, n, label, starts, obstacles, formation, target) -> None:
     replan(starts, obstacles, np.random.default_rng(0), formation, target)  # warm caches
-    times, lengths, iters, feasible, optimised = [], [], [], [], []
+    times, cpu, lengths, iters, feasible = [], [], [], [], []
     for _ in range(args.repeats):
         rng = np.random.default_rng(master.integers(2**63))
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         result, _ = replan(starts, obstacles, rng, formation, target)
         times.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
         lengths.append(result.total_length)
         iters.append(result.iterations)
         feasible.append(sum(p.feasible for p in result.paths))
-        optimised.append(sum(len(p.waypoints) and p.length > 0 for p in result.paths))
     ms = 1e3 * np.array(times)
     print(f"{n:>7} {label:>9} {np.median(ms):>10.2f} {np.percentile(ms, 90):>7.2f} "
+          f"{1e3 * np.median(cpu):>7.2f} "
           f"{np.median(lengths):>8.2f} {min(feasible):>4}/{n:<3} {int(np.median(iters)):>6}",
           flush=True)
 
@@ -102,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     sizes = [int(s) for s in args.sizes.split(",")]
     master = np.random.default_rng(args.seed)
-    print(f"{'hunters':>7} {'obstacle':>9} {'median ms':>10} {'p90 ms':>7} "
+    print(f"{'hunters':>7} {'obstacle':>9} {'median ms':>10} {'p90 ms':>7} {'cpu ms':>7} "
           f"{'total m':>8} {'feasible':>8} {'iters':>6}")
     for n in sizes:
         if n > 20:

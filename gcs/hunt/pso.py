@@ -99,7 +99,9 @@ class PSOParams:
     # initial waypoint spread, fraction of |goal - start|
     init_spread: float = field(default=0.2, metadata={"ge": 0.0})
     min_init_spread: float = field(default=0.5, metadata={"ge": 0.0})  # m, floor of that spread
-    tol: float = field(default=1e-3, metadata={"ge": 0.0})  # m, improvement below this stalls
+    # m, improvement below this stalls: 1 cm (1 mm ran ~30 more iterations for ~0.3 mm of
+    # path per hunter, bench_planning: 20 hunters in clutter 47 -> 32 ms, +0.03 % length)
+    tol: float = field(default=1e-2, metadata={"ge": 0.0})
     # stalled iterations (with a feasible best) before stopping
     patience: int = field(default=10, metadata={"ge": 1})
     # m, obstacle inflation
@@ -235,15 +237,23 @@ def _sample(basis: np.ndarray, start: np.ndarray, wps: np.ndarray, goal: np.ndar
     return basis @ np.vstack([start[None], wps, goal[None]])
 
 
-def _path_value(basis: np.ndarray, start: np.ndarray, wps: np.ndarray, goal: np.ndarray,
-                obstacles: Sequence[Obstacle]) -> PlannedPath:
-    pts = _sample(basis, start, wps, goal)
-    length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
-    viol = float(sum(penetration(o, pts).mean() for o in obstacles))
-    pts.setflags(write=False)
-    wps = wps.copy()
-    wps.setflags(write=False)
-    return PlannedPath(points=pts, waypoints=wps, length=length, violation=viol)
+def _path_values(basis: np.ndarray, starts: np.ndarray, wps: np.ndarray, goals: np.ndarray,
+                 obstacles: Sequence[Obstacle]) -> list[PlannedPath]:
+    """The paths of all hunters at once: starts, goals (H, 3), waypoints (H, n, 3)."""
+    knots = np.concatenate([starts[:, None, :], wps, goals[:, None, :]], axis=1)
+    pts = np.einsum("mk,hkc->hmc", basis, knots)  # (H, M, 3)
+    lengths = np.linalg.norm(np.diff(pts, axis=1), axis=2).sum(axis=1)
+    viol = np.zeros(len(pts))
+    for o in obstacles:
+        viol += penetration(o, pts).mean(axis=1)
+    out = []
+    for h in range(len(pts)):
+        pts_h, wps_h = pts[h].copy(), wps[h].copy()
+        pts_h.setflags(write=False)
+        wps_h.setflags(write=False)
+        out.append(PlannedPath(points=pts_h, waypoints=wps_h, length=float(lengths[h]),
+                               violation=float(viol[h])))
+    return out
 
 
 def plan_paths(
@@ -273,31 +283,24 @@ def plan_paths(
     frac = np.linspace(0.0, 1.0, n_w + 2)[1:-1]
     straight = starts[:, None, :] + frac[None, :, None] * (goals - starts)[:, None, :]  # (H,n,3)
 
-    straight_paths: Sequence[PlannedPath | None]
     if params.skip_feasible_straight:
-        planned = [_path_value(basis, starts[h], straight[h], goals[h], obs)
-                   for h in range(n_h)]
-        active = np.array([not sp.feasible for sp in planned], dtype=bool)
-        straight_paths = planned
+        paths = _path_values(basis, starts, straight, goals, obs)
+        active = np.array([not sp.feasible for sp in paths], dtype=bool)
     else:
-        straight_paths = [None] * n_h
+        paths = []
         active = np.ones(n_h, dtype=bool)
     idx = np.flatnonzero(active)
     iterations = 0
-    best_wps: dict[int, np.ndarray] = {}
     if idx.size:
         optimised, iterations = _optimise(
             starts[idx], goals[idx], straight[idx], basis, obs, rng, params, arena
         )
-        best_wps = {int(h): optimised[k] for k, h in enumerate(idx)}
-    paths: list[PlannedPath] = []
-    for h in range(n_h):
-        if h in best_wps:
-            paths.append(_path_value(basis, starts[h], best_wps[h], goals[h], obs))
+        found = _path_values(basis, starts[idx], optimised, goals[idx], obs)
+        if not paths:
+            paths = found
         else:
-            straight_path = straight_paths[h]
-            assert straight_path is not None  # the swarm plans every hunter without one
-            paths.append(straight_path)
+            for k, h in enumerate(idx):
+                paths[int(h)] = found[k]
     return PlanResult(paths=tuple(paths), iterations=iterations)
 
 
