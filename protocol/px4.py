@@ -31,6 +31,7 @@ class AutoSubMode(IntEnum):
     MISSION = 4
     RTL = 5
     LAND = 6
+    FOLLOW_TARGET = 8
 
 
 class PosctlSubMode(IntEnum):
@@ -54,6 +55,7 @@ class FlightMode(IntEnum):
     RTL = (MainMode.AUTO << 16) | (AutoSubMode.RTL << 24)
     LAND = (MainMode.AUTO << 16) | (AutoSubMode.LAND << 24)
     ORBIT = (MainMode.POSCTL << 16) | (PosctlSubMode.ORBIT << 24)
+    FOLLOW_ME = (MainMode.AUTO << 16) | (AutoSubMode.FOLLOW_TARGET << 24)
 
     @property
     def main(self) -> int:
@@ -85,6 +87,7 @@ MODE_LABELS: dict[FlightMode, str] = {
     FlightMode.RTL: "Return",
     FlightMode.LAND: "Land",
     FlightMode.ORBIT: "Orbit",
+    FlightMode.FOLLOW_ME: "Follow Me",
 }
 
 

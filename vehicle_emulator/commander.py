@@ -18,6 +18,7 @@ from protocol.px4 import AutoSubMode, FlightMode, MainMode, PosctlSubMode
 from .control import AttitudeSetpoint, RatesSetpoint, TrajectorySetpoint, land_descent_speed
 from .dynamics import RigidBodyState
 from .failures import Failures
+from .follow import FollowTarget
 from .geofence import Geofence
 from .manual import ManualFlight, Sticks
 from .mission import MissionRunner
@@ -115,6 +116,7 @@ class Commander:
     sticks: Sticks = field(default_factory=Sticks)
     manual: ManualFlight = field(default_factory=ManualFlight)
     orbit: Orbit = field(default_factory=Orbit)
+    follow: FollowTarget = field(default_factory=FollowTarget)
     geofence: Geofence = field(default_factory=Geofence)
     _hold_target: Vec3 = (0.0, 0.0, 0.0)
     _hold_yaw: float = 0.0
@@ -256,6 +258,14 @@ class Commander:
                     self.say(mavlink.MAV_SEVERITY_CRITICAL, "Mission rejected: no mission")
                     return TEMPORARILY_REJECTED
                 self._set_mode(FlightMode.MISSION, now, state)
+                return ACCEPTED
+            if sub == AutoSubMode.FOLLOW_TARGET:
+                if not self.armed or self.landed:
+                    self.say(mavlink.MAV_SEVERITY_CRITICAL, "Follow Me denied: not flying")
+                    return TEMPORARILY_REJECTED
+                if not self._position_ok("Follow Me"):
+                    return TEMPORARILY_REJECTED
+                self._set_mode(FlightMode.FOLLOW_ME, now, state)
                 return ACCEPTED
             if wanted is None:
                 return DENIED
@@ -694,6 +704,10 @@ class Commander:
             return self._rtl_setpoint(state), True
         if mode == FlightMode.MISSION:
             return self._mission_setpoint(state)
+        if mode == FlightMode.FOLLOW_ME:
+            sp = self.follow.setpoint(self._now, state.position, state.velocity,
+                                      self._yaw(state), self.home, self.params)  # fmt: skip
+            return sp, False
         if mode == FlightMode.ORBIT:
             return self.orbit.setpoint(state.position, self._yaw(state), 1.0 / 250.0), False
         if mode in _MANUAL_MODES:
@@ -794,6 +808,7 @@ _MODE_NAMES = {
     FlightMode.OFFBOARD: "Offboard",
     FlightMode.MISSION: "Mission",
     FlightMode.ORBIT: "Orbit",
+    FlightMode.FOLLOW_ME: "Follow Me",
     FlightMode.POSCTL: "Position",
     FlightMode.ALTCTL: "Altitude",
     FlightMode.STABILIZED: "Stabilized",
@@ -807,4 +822,5 @@ _POSITION_MODES = (
     FlightMode.RTL,
     FlightMode.ORBIT,
     FlightMode.POSCTL,
+    FlightMode.FOLLOW_ME,
 )

@@ -501,6 +501,19 @@ class MessageHandler:
             return
         self.v.commander.manual_input(self.v.now, m.x, m.y, m.z, m.r)
 
+    def on_follow_target(self, link: Link, m) -> None:
+        if not m.est_capabilities & 1:  # PX4 takes only reports with a position
+            return
+        lat, lon = m.lat / 1e7, m.lon / 1e7
+        if not (-90 <= lat <= 90 and -180 <= lon <= 180 and math.isfinite(m.alt)):
+            raise Rejected("FOLLOW_TARGET position out of range")
+        x, y = self._latlon_to_local(lat, lon)
+        vel = tuple(m.vel) if m.est_capabilities & 2 else None
+        if vel is not None and not all(math.isfinite(c) and abs(c) < _MAX_VEL for c in vel):
+            raise Rejected("FOLLOW_TARGET velocity out of range")
+        z = self.origin.alt_m - m.alt
+        self.v.commander.follow.receive(self.v.now, (x, y, z), vel, self.v.params)
+
     def on_set_mode(self, link: Link, m) -> None:
         if m.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
             mode = decode_custom_mode(m.custom_mode)

@@ -67,6 +67,13 @@ SPECS: tuple[ParamSpec, ...] = (
     # Orbit
     ParamSpec("MC_ORBIT_RAD_MAX", _R, 1000.0, 1.0, 10000.0, "maximum orbit radius, m"),
     ParamSpec("MC_ORBIT_YAW_MOD", _I, 0, 0, 4, "orbit yaw behaviour by default"),
+    # Follow Me
+    ParamSpec("FLW_TGT_HT", _R, 8.0, 8.0, 1000.0, "follow height above home, m"),
+    ParamSpec("FLW_TGT_DST", _R, 8.0, 1.0, 1000.0, "follow distance to the target, m"),
+    ParamSpec("FLW_TGT_FA", _R, 180.0, -180.0, 180.0, "follow angle from the target course"),
+    ParamSpec("FLW_TGT_ALT_M", _I, 0, 0, 2, "altitude mode: 0 2D, 1 terrain, 2 3D"),
+    ParamSpec("FLW_TGT_MAX_VEL", _R, 5.0, 0.0, 20.0, "maximum follow speed, m/s"),
+    ParamSpec("FLW_TGT_RS", _R, 0.1, 0.0, 1.0, "target estimate smoothing"),
     # Attitude and rate control
     ParamSpec("MC_ROLL_P", _R, 4.0, 0.0, 12.0),
     ParamSpec("MC_PITCH_P", _R, 4.0, 0.0, 12.0),

@@ -258,3 +258,32 @@ def test_do_set_mode_with_base_mode_flags_only_as_px4():
     assert c.set_base_mode(manual_guided, v.state, v.now) == ACCEPTED
     assert c.mode == FlightMode.POSCTL
     assert c.set_base_mode(0, v.state, v.now) == DENIED
+
+
+# ---- follow me ---------------------------------------------------------------------
+def test_follow_me_keeps_flw_tgt_dst_behind_a_moving_target_at_flw_tgt_ht():
+    v = hover(altitude=8.0)
+    c = v.commander
+    assert c.set_mode(MainMode.AUTO, 8, v.state, v.now) == ACCEPTED
+    assert c.mode == FlightMode.FOLLOW_ME
+    t0 = v.now
+
+    def target(i: int) -> None:
+        if i % 50 == 0:  # 5 Hz, walking east at 2 m/s from 4 m north of home
+            t = v.now - t0
+            c.follow.receive(v.now, (4.0, 2.0 * t, 0.0), (0.0, 2.0, 0.0), v.params)
+
+    run(v, 25.0, target)
+    tx, ty = 4.0, 2.0 * (v.now - t0)
+    x, y, z = v.state.position
+    assert math.hypot(x - tx, y - ty) == pytest.approx(8.0, abs=0.5)  # FLW_TGT_DST
+    assert ty - y == pytest.approx(8.0, abs=0.5) and abs(x - tx) < 0.5  # behind (FA 180)
+    assert -z == pytest.approx(8.0, abs=0.3)  # FLW_TGT_HT above home
+    assert v.state.velocity[1] == pytest.approx(2.0, abs=0.2)
+    yaw = __import__("protocol.frames").frames.yaw_from_quat(v.state.attitude)
+    assert yaw == pytest.approx(math.pi / 2, abs=0.1)  # facing the target
+    # The target falls silent: PX4 holds.
+    run(v, 3.0)
+    held = v.state.position
+    run(v, 2.0)
+    assert math.dist(held, v.state.position) < 0.3
