@@ -11,6 +11,14 @@ sent is signed, and only frames with a good signature and a fresh timestamp
 are passed on; unsigned ones are dropped and counted (``stats["unsigned"]``),
 except RADIO_STATUS, which radios inject unsigned (PX4 allows it too).
 Wrongly signed frames and replays are dropped whatever their type.
+
+Decoding is the link's main cost (pymavlink builds a Python object per frame), so only
+the messages the fleet reads (``FLEET_MESSAGES``; ``decode`` chooses others, None
+decodes all) are handed to pymavlink's parser. The MAVLink 2 header is peeked first:
+a frame from another system is dropped (``stats["foreign"]``) and one of a message the
+fleet does not read is only written to the tlog (``stats["skipped"]``; with signing its
+signature is still checked), neither ever decoded. A datagram that is not a sequence of
+whole MAVLink 2 frames (MAVLink 1, garbage) takes the full parser as before.
 """
 
 from __future__ import annotations
@@ -31,6 +39,44 @@ log = logging.getLogger(__name__)
 M = mavlink
 Address = tuple[str, int]
 UNSIGNED_ALLOWED = frozenset({M.MAVLINK_MSG_ID_RADIO_STATUS})
+# What the fleet reads: the telemetry tracker's messages, acks, parameters, radio status.
+FLEET_MESSAGES = frozenset({
+    M.MAVLINK_MSG_ID_HEARTBEAT,
+    M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE,
+    M.MAVLINK_MSG_ID_SYS_STATUS,
+    M.MAVLINK_MSG_ID_BATTERY_STATUS,
+    M.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
+    M.MAVLINK_MSG_ID_ATTITUDE,
+    M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION,
+    M.MAVLINK_MSG_ID_HOME_POSITION,
+    M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN,
+    M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
+    M.MAVLINK_MSG_ID_STATUSTEXT,
+    M.MAVLINK_MSG_ID_COMMAND_ACK,
+    M.MAVLINK_MSG_ID_PARAM_VALUE,
+    M.MAVLINK_MSG_ID_RADIO_STATUS,
+})
+_STX_V2 = 0xFD
+_HEADER_V2 = 10  # STX, len, incompat, compat, seq, sysid, compid, msgid (3 bytes)
+_SIGNED = 0x01  # MAVLINK_IFLAG_SIGNED
+
+
+def split_v2(data: bytes) -> list[tuple[int, int, int, int, int]] | None:
+    """The frames of a datagram of whole MAVLink 2 frames, from their headers alone:
+    ``(start, end, sysid, compid, msgid)`` each; None if it is anything else (a MAVLink 1
+    frame, a partial frame, garbage), for the full parser to sort out."""
+    out = []
+    i, n = 0, len(data)
+    while i < n:
+        if data[i] != _STX_V2 or i + _HEADER_V2 > n:
+            return None
+        end = i + _HEADER_V2 + data[i + 1] + 2 + (13 if data[i + 2] & _SIGNED else 0)
+        if end > n:
+            return None
+        msgid = data[i + 7] | data[i + 8] << 8 | data[i + 9] << 16
+        out.append((i, end, data[i + 5], data[i + 6], msgid))
+        i = end
+    return out
 
 
 class MavlinkLink(asyncio.DatagramProtocol):
@@ -47,8 +93,10 @@ class MavlinkLink(asyncio.DatagramProtocol):
         tlog: TlogWriter | None = None,
         signing_key: bytes | None = None,
         link_id: int = 0,
+        decode: frozenset[int] | None = FLEET_MESSAGES,
     ) -> None:
         self.spec = spec
+        self.decode = decode
         self.sysid = sysid
         self.on_message = on_message
         self.tlog = tlog
@@ -113,24 +161,54 @@ class MavlinkLink(asyncio.DatagramProtocol):
         log.debug("vehicle %d: %s: %s", self.sysid, self.spec, exc)
 
     def datagram_received(self, data: bytes, addr: Address) -> None:
-        for msg in self._parse(data):
+        frames = split_v2(data) if self.decode is not None else None
+        if frames is None:
+            self._deliver(self._parse(data), addr)
+            return
+        wanted = self.decode
+        assert wanted is not None
+        keep: list[bytes] = []
+        for start, end, sysid, compid, msgid in frames:
+            if sysid != self.sysid:
+                self.stats["foreign"] += 1
+            elif msgid in wanted:
+                keep.append(data[start:end])
+            else:
+                frame = data[start:end]
+                if self._checker is not None and not self._signed_ok(frame, sysid, compid,
+                                                                     msgid):
+                    continue
+                self.stats["skipped"] += 1
+                if self.spec.mode == "udpin":
+                    self.remote = addr
+                if self.tlog is not None:
+                    self.tlog.write(frame)
+        if keep:
+            self._deliver(self._parse(b"".join(keep)), addr)
+
+    def _signed_ok(self, frame: bytes | bytearray, sysid: int, compid: int, msgid: int) -> bool:
+        assert self._checker is not None
+        verdict = self._checker.check(frame, sysid, compid)
+        if verdict == "unsigned" and msgid in UNSIGNED_ALLOWED:
+            verdict = "ok"
+        if verdict != "ok":
+            self.stats[verdict] += 1
+            if self.stats[verdict] == 1:
+                name = getattr(mavlink.mavlink_map.get(msgid), "msgname", str(msgid))
+                log.warning("vehicle %d: dropped a %s frame (%s); further ones are counted",
+                            self.sysid, verdict, name)
+            return False
+        return True
+
+    def _deliver(self, msgs: list[MAVLinkMessage], addr: Address) -> None:
+        for msg in msgs:
             if msg.get_srcSystem() != self.sysid:
                 self.stats["foreign"] += 1
                 continue
-            if self._checker is not None:
-                verdict = self._checker.check(
-                    msg.get_msgbuf(), msg.get_srcSystem(), msg.get_srcComponent()
-                )
-                if verdict == "unsigned" and msg.get_msgId() in UNSIGNED_ALLOWED:
-                    verdict = "ok"
-                if verdict != "ok":
-                    self.stats[verdict] += 1
-                    if self.stats[verdict] == 1:
-                        log.warning(
-                            "vehicle %d: dropped a %s frame (%s); further ones are counted",
-                            self.sysid, verdict, msg.get_type(),
-                        )
-                    continue
+            if self._checker is not None and not self._signed_ok(
+                msg.get_msgbuf(), msg.get_srcSystem(), msg.get_srcComponent(), msg.get_msgId()
+            ):
+                continue
             self.stats["rx"] += 1
             if self.spec.mode == "udpin":
                 self.remote = addr
