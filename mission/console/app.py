@@ -1,14 +1,21 @@
 """The operator console: a textual App on top of :class:`~mission.console.session.ConsoleSession`.
 
 Layout: the fleet table on top; the map (top and side view) beside the hunt panel; the event
-log; the command line (press ``:``) and the footer with the key bindings. The view is
-rebuilt from the backend at :data:`REDRAW_HZ`; the mission runs as an asyncio task on the
-same loop (the session's), so neither blocks the other.
+log; the command line (press ``:``) and the footer with the key bindings.
+
+The ground station (the session: backend, missions, idle clock) runs on its own loop in a
+thread of its own (:class:`~mission.console.session.GcsThread`); this App never calls the
+backend. It shows the views the GCS thread publishes (checked at :data:`POLL_HZ`, the map
+redrawn at most at :data:`MAP_HZ`) and sends the operator's commands in, awaiting their
+outcome on its own loop, so a repaint never delays a setpoint and a slow command never
+freezes the screen.
 """
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
+import math
 import time
 from collections import deque
 from functools import partial
@@ -33,19 +40,16 @@ from mission.console.commands import (
     VehicleAction,
     parse,
 )
-from mission.console.session import ConsoleSession
+from mission.console.mirror import mirror_line
+from mission.console.session import ConsoleSession, GcsDown, GcsThread
+from mission.console.state import ConsoleView
 from mission.console.widgets import FleetTable, HuntPanel, MapView, hunt_text
 from mission.run import RunOptions
 from mission.scenario import Scenario
 
-REDRAW_HZ = 8.0  # the issue asks >= 5 Hz; each redraw costs the GCS loop a few ms
-LARGE_FLEET_REDRAW_HZ = 5.0  # above LARGE_FLEET vehicles: the table is the costly part
-LARGE_FLEET = 8
-LARGE_FLEET_TABLE_EVERY = 3  # redraws per fleet-table update above LARGE_FLEET (~1.7 Hz)
-
-
-def redraw_hz(vehicles: int) -> float:
-    return REDRAW_HZ if vehicles <= LARGE_FLEET else LARGE_FLEET_REDRAW_HZ
+POLL_HZ = 20.0  # how often the UI looks for a new view (the GCS publishes at 10 Hz)
+REDRAW_HZ = 5.0  # the detail view's redraws (the main screen redraws on every new view)
+MAP_HZ = 5.0  # at most this many map redraws per second (the map is the costliest to draw)
 
 
 class ConfirmScreen(ModalScreen[bool]):
@@ -170,7 +174,13 @@ class DetailScreen(Screen):
             log.write(Text("here: param NAME [VALUE]", style="red"))
             return
         action = ParamAction(action.name, action.value, self.sysid)
-        value = await app.session.param(action, self.sysid)
+        try:
+            value = await app.gcs.call(app.session.param(action, self.sysid))
+        except GcsDown as e:
+            log.write(Text(str(e), style="red"))
+            return
+        finally:
+            app.show_lines()
         if value is None:
             log.write(Text(f"{action.name}: refused (see the event log)", style="red"))
         elif action.value is None:
@@ -249,12 +259,15 @@ class ConsoleApp(App):
         self.idle_speed = idle_speed
         self._given_backend = backend
         self.session = ConsoleSession(scenario, options, self._say)
-        self.last_view = None
+        self.gcs = GcsThread(self.session)  # the session's lines go to its queue from now on
+        self.last_view: ConsoleView | None = None
         self.ready = asyncio.Event()
         self.redraw_times: deque[float] = deque(maxlen=200)
         self.report: dict | None = None
         self.messages: list[str] = []  # what went to the one-line message area
-        self._redraws = 0
+        self._shown_seq = 0
+        self._map_at = -math.inf
+        self._quitting = False
 
     # ---- layout ---------------------------------------------------------------------------
     def compose(self) -> ComposeResult:
@@ -277,6 +290,13 @@ class ConsoleApp(App):
         self.event_log = self.query_one("#log", RichLog)
         self.message_line = self.query_one("#message", Static)
         self.command_input = self.query_one("#cmdline", Input)
+        loop = asyncio.get_running_loop()
+        # told from the GCS thread, which must not wait for the UI: posted to this loop
+        def stopped(error: BaseException | None) -> None:
+            loop.call_soon_threadsafe(self._gcs_stopped, error)
+
+        self.gcs.on_stop = stopped
+        self.gcs.start()
         self.open_backend()
 
     @work(exclusive=True, group="open")
@@ -284,39 +304,50 @@ class ConsoleApp(App):
         self._say(f"opening {self.scenario.name}: {self.scenario.vehicles.count} vehicles, "
                   f"{self.options.mode}; nothing flies until you say so (`start`)", "bold")
         try:
-            await self.session.open(self._given_backend, pace=self.pace,
-                                    idle_speed=self.idle_speed, idle_clock=self.idle_clock)
+            await self.gcs.call(self.session.open(
+                self._given_backend, pace=self.pace, idle_speed=self.idle_speed,
+                idle_clock=self.idle_clock))
         except Exception as e:  # could not start: say so and leave
+            self.show_lines()
             self._say(f"could not open the backend: {e}", "red")
             self.exit(return_code=2, message=f"uav-hunt console: error: {e}")
             return
+        while self.gcs.seq == 0 and self.gcs.running:  # the first view
+            await asyncio.sleep(0.02)
         self.refresh_view()
         self.fleet.focus()
-        self.set_interval(1.0 / redraw_hz(len(self.session.sysids)), self.refresh_view)
+        self.set_interval(1.0 / POLL_HZ, self.refresh_view)
         self.ready.set()
 
     # ---- redraw ---------------------------------------------------------------------------
     def _say(self, text: str, style: str = "") -> None:
+        # `console --attach` watchers get every event-log line (thread-safe; the one call
+        # site of the app: whoever says a line, from whichever thread, goes through here)
+        mirror_line(self.session.backend, text, style)
         log = getattr(self, "event_log", None)
         if log is not None:
             log.write(Text(text, style=style))
 
-    def refresh_view(self) -> None:
-        s = self.session
-        if s.backend is None or s.closed:
-            return
-        for text, style in s.events():
+    def show_lines(self) -> None:
+        """The lines the GCS said since the last look, into the event log."""
+        for text, style in self.gcs.take_lines():
             self._say(text, style)
-        view = s.view()
+
+    def refresh_view(self) -> None:
+        """Show the GCS's latest view, if it published a new one (cheap when it did not)."""
+        self.show_lines()
+        view, seq = self.gcs.view, self.gcs.seq
+        if view is None or seq == self._shown_seq:
+            return
+        self._shown_seq = seq
         self.last_view = view
-        self._redraws += 1
-        # A DataTable redraws every visible row when one cell changes: on a large fleet it
-        # is the costliest widget for the GCS loop, so it is updated less often there.
-        if len(view.rows) <= LARGE_FLEET or self._redraws % LARGE_FLEET_TABLE_EVERY == 1:
-            self.fleet.show(view.rows)
-        self.map_view.show(view.map)
+        now = time.monotonic()
+        self.fleet.show(view.rows)  # only the cells that changed
+        if now - self._map_at >= 1.0 / MAP_HZ:
+            self._map_at = now
+            self.map_view.show(view.map)
         self.hunt_panel.show(view.hunt)
-        self.redraw_times.append(time.monotonic())
+        self.redraw_times.append(now)
 
     def redraw_rate_hz(self) -> float:
         t = list(self.redraw_times)
@@ -387,41 +418,73 @@ class ConsoleApp(App):
                 self.push_screen(DetailScreen(sysid))
             return
         if isinstance(action, VehicleAction) and action.command == "kill":
-            (sysid,) = action.targets  # type: ignore[misc]
+            targets = action.targets
+            assert isinstance(targets, tuple) and len(targets) == 1  # the parser's promise
             if not await self.push_screen_wait(
-                ConfirmScreen(f"Kill vehicle {sysid}? Its motors stop now, in the air too.")
+                ConfirmScreen(f"Kill vehicle {targets[0]}? Its motors stop now, in the air too.")
             ):
                 self._say("kill: cancelled", "")
                 return
         try:
-            await s.run(action, self.selected)
+            await self.gcs.call(s.run(action, self.selected))
+        except GcsDown as e:
+            self.message(str(e))
         except Exception as e:  # never a traceback for the operator
             self._say(f"{text}: failed: {type(e).__name__}: {e}", "red")
+        finally:
+            self.show_lines()
 
     async def _quit(self) -> None:
         s = self.session
+
+        async def in_air() -> bool:  # asked on the GCS loop, where the backend lives
+            return s.any_in_air()
+
         land = False
-        if s.any_in_air():
+        try:
+            airborne = await self.gcs.call(in_air())
+        except GcsDown:
+            airborne = False
+        if airborne:
             choice = await self.push_screen_wait(QuitScreen())
             if choice == "cancel":
                 self._say("quit: cancelled", "")
                 return
             land = choice == "land"
+        self._quitting = True
         try:
-            self.report = await s.shutdown(land=land)
+            self.report = await self.gcs.call(s.shutdown(land=land))
         except Exception as e:
             self._say(f"quit: {type(e).__name__}: {e}", "red")
+        self.show_lines()
         self.exit(return_code=0)
 
+    def _gcs_stopped(self, error: BaseException | None) -> None:
+        """The GCS thread has ended (on the UI's loop). A crash is shown and the console
+        quits; its backend is closed already (the thread closes it before it ends)."""
+        if not self.is_running or (error is None and self._quitting):
+            return
+        self.show_lines()
+        why = "stopped" if error is None else f"crashed: {type(error).__name__}: {error}"
+        self.message(f"the ground station {why}; the console quits")
+        if self.is_running:
+            self.exit(return_code=3, message=f"uav-hunt console: the ground station {why}")
+
     async def on_unmount(self) -> None:
-        if not self.session.closed:
-            await self.session.shutdown(land=False)
+        if self.gcs.running and not self.session.closed:
+            with contextlib.suppress(Exception):
+                await self.gcs.call(self.session.shutdown(land=False))
+        await asyncio.to_thread(self.gcs.stop)
 
 
 def run_console(scenario: Scenario, options: RunOptions) -> int:
-    """Run the console until the operator quits; the exit code."""
+    """Run the console until the operator quits; the exit code. However it ends (quit,
+    Ctrl-C, a crash), the ground station's thread is stopped and its processes with it."""
     app = ConsoleApp(scenario, options)
-    app.run()
+    try:
+        app.run()
+    finally:
+        app.gcs.stop()
     return app.return_code or 0
 
 

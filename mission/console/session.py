@@ -2,10 +2,13 @@
 actions of the command line carried out on them (no textual in here, no algorithm either).
 
 Everything flies through the backend contract and :class:`mission.hunt.HuntMission`, as
-``uav-hunt run`` does. The mission loop runs as an asyncio task on the caller's event loop
-(the console's); in-process, the backend is paced against the wall clock and an idle clock
-lets simulation time pass while no mission flies, so that commands take effect as they
-would on real vehicles.
+``uav-hunt run`` does. The session and its mission loop run on the ground station's own
+asyncio loop, in a thread of their own (:class:`GcsThread`), never on the console's: a
+repaint of the terminal cannot delay a setpoint. The console reads the views the GCS thread
+publishes (immutable snapshots) and sends commands in with :meth:`GcsThread.call`.
+In-process, the backend is paced against the wall clock and an idle clock lets simulation
+time pass while no mission flies, so that commands take effect as they would on real
+vehicles.
 """
 
 from __future__ import annotations
@@ -14,8 +17,11 @@ import asyncio
 import contextlib
 import logging
 import math
-from collections.abc import Callable, Mapping
-from typing import Any
+import threading
+from collections import deque
+from collections.abc import Callable, Coroutine, Mapping
+from concurrent.futures import Future
+from typing import Any, TypeVar
 
 from gcs.hunt.controller import Command, ControlMode
 from mission.backends.contract import Backend, BackendUnsupported, CommandOutcome
@@ -31,6 +37,7 @@ from mission.console.commands import (
     help_lines,
     resolve,
 )
+from mission.console.mirror import mirror_view
 from mission.console.state import ConsoleView, Tracker, build_view
 from mission.errors import MissionError
 from mission.hunt import OFFBOARD_WARMUP_S, HuntMission
@@ -45,7 +52,11 @@ IDLE_MAX_SPEED = 10.0  # fastest idle time passes (x wall) in-process (CPU-bound
 LAND_TIMEOUT_S = 60.0
 TAKES_OVER = ("hold", "land", "rtl", "kill", "disarm")  # the operator takes the vehicle back
 
+PUBLISH_PERIOD_S = 0.1  # wall s between the views the GCS thread publishes
+SHUTDOWN_TIMEOUT_S = LAND_TIMEOUT_S + 30.0  # wall s a stop waits for the backend to close
+
 Say = Callable[[str, str], None]  # (text, style)
+T = TypeVar("T")
 
 
 class OperatorBackend:
@@ -132,6 +143,12 @@ class ConsoleSession:
             await self.backend.advance(IDLE_TICK_S)
             await asyncio.sleep(max(IDLE_TICK_S / speed - (loop.time() - w0), 0.0))
 
+    def check_alive(self) -> None:
+        """Raise what killed the idle clock, if it died (a fault of the GCS, not a refusal)."""
+        c = self._clock
+        if c is not None and c.done() and not c.cancelled() and c.exception() is not None:
+            raise RuntimeError(f"the idle clock stopped: {c.exception()!r}") from c.exception()
+
     @property
     def busy(self) -> bool:
         """A mission task drives the clock now."""
@@ -179,7 +196,7 @@ class ConsoleSession:
         assert self.backend is not None
         self._update_phase()
         b = self.scenario.arena.bounds
-        return build_view(
+        view = build_view(
             self.backend,
             self.tracker,
             phase=self.phase,
@@ -191,6 +208,11 @@ class ConsoleSession:
             bounds=(tuple(b.lower), tuple(b.upper)),
             capture_radius=self.scenario.capture.radius,
         )
+        # `console --attach` watchers: the view on zenoh (at most 5 Hz; nothing in-process).
+        # The one publication call site of the session: whichever thread builds the view
+        # calls it (StatePublisher is thread-safe), so it moves with view() as it is.
+        mirror_view(self.backend, view, self.scenario.name, self.scenario.arena.name)
+        return view
 
     def events(self) -> list[tuple[str, str]]:
         """Vehicle events since the last call, as log lines (text, style)."""
@@ -268,7 +290,7 @@ class ConsoleSession:
         if action.command == "land" and set(sysids) == set(self.sysids):
             self.landing = True
         outcomes = await asyncio.gather(
-            *(self.backend.vehicle_command(s, action.command, action.altitude)  # type: ignore[arg-type]
+            *(self.backend.vehicle_command(s, action.command, action.altitude)
               for s in sysids),
             return_exceptions=True,
         )
@@ -284,7 +306,7 @@ class ConsoleSession:
         self.backend.released.clear()
         self.mission = HuntMission(
             scenario,
-            self.backend,  # type: ignore[arg-type]
+            self.backend,
             control=self.control,
             # every control tick: phase changes are logged at the simulation time they happen
             on_progress=lambda p: self._set_phase(p.phase),
@@ -427,3 +449,165 @@ class ConsoleSession:
             self._refuse(f"vehicle {sysid}: param {action.name}: {e or type(e).__name__}")
             return None
         return value
+
+
+class GcsDown(RuntimeError):
+    """The GCS thread is not running (stopped, or crashed): a command cannot be carried out."""
+
+
+class GcsThread:
+    """A :class:`ConsoleSession` on its own asyncio loop in a dedicated thread.
+
+    The one interface between the console (textual's loop, another thread) and the ground
+    station, all of it thread-safe:
+
+    - :attr:`view` / :attr:`seq`: the latest :class:`ConsoleView`, an immutable snapshot
+      published every ``period`` wall s (the UI reads it, it never calls the backend);
+    - :meth:`take_lines`: the event-log lines the session said since the last call;
+    - :meth:`call`: a coroutine of the session run on the GCS loop, awaited from the UI's
+      loop (``run_coroutine_threadsafe`` + ``wrap_future``); raises :class:`GcsDown`
+      instead of hanging when the thread has stopped;
+    - :attr:`error` and ``on_stop``: what made the thread stop, told once, from the GCS
+      thread (the callback must not block: the console posts it to its own loop).
+
+    The thread lives until the backend is closed: the launcher's child processes are tied to
+    the thread that started them (PR_SET_PDEATHSIG), and :meth:`stop` closes the backend
+    (without landing) if the console did not, so no process outlives the console.
+    """
+
+    def __init__(self, session: ConsoleSession, period: float = PUBLISH_PERIOD_S) -> None:
+        self.session = session
+        self.period = period
+        self.view: ConsoleView | None = None
+        self.seq = 0  # published views so far
+        self.error: BaseException | None = None
+        self.on_stop: Callable[[BaseException | None], None] | None = None
+        self.loop = asyncio.new_event_loop()
+        self._lines: deque[tuple[str, str]] = deque()
+        self._pending: set[Future] = set()
+        self._lock = threading.Lock()
+        self._stop: asyncio.Event | None = None
+        self._started = threading.Event()
+        self._done = threading.Event()
+        self.thread = threading.Thread(target=self._main, name="console-gcs", daemon=True)
+        session.say = self.say
+
+    # ---- the UI's side ----------------------------------------------------------------------
+    def start(self) -> None:
+        self.thread.start()
+        self._started.wait()
+
+    @property
+    def running(self) -> bool:
+        return self._started.is_set() and not self._done.is_set()
+
+    def say(self, text: str, style: str = "") -> None:
+        """A line for the event log (any thread)."""
+        self._lines.append((text, style))
+
+    def take_lines(self) -> list[tuple[str, str]]:
+        out = []
+        while self._lines:
+            out.append(self._lines.popleft())
+        return out
+
+    def submit(self, coro: Coroutine[Any, Any, T]) -> Future[T]:
+        """Run ``coro`` on the GCS loop; its concurrent future (failed with GcsDown if the
+        thread stops first)."""
+        with self._lock:
+            if not self.running:
+                coro.close()
+                raise GcsDown(self._why())
+            fut = asyncio.run_coroutine_threadsafe(coro, self.loop)
+            self._pending.add(fut)
+        fut.add_done_callback(self._pending.discard)
+        return fut
+
+    async def call(self, coro: Coroutine[Any, Any, T]) -> T:
+        """``coro`` run on the GCS loop, awaited on the caller's loop."""
+        return await asyncio.wrap_future(self.submit(coro))
+
+    def stop(self, timeout: float = SHUTDOWN_TIMEOUT_S) -> None:
+        """Close the backend if it is open (no landing), stop the loop and join the thread
+        (any thread but the GCS's; idempotent)."""
+        if not self._started.is_set():
+            return
+        if not self._done.is_set() and self._stop is not None:
+            with contextlib.suppress(RuntimeError):  # the loop has just closed
+                self.loop.call_soon_threadsafe(self._stop.set)
+        self.thread.join(timeout)
+
+    def _why(self) -> str:
+        if self.error is not None:
+            return f"the ground station stopped: {type(self.error).__name__}: {self.error}"
+        return "the ground station is not running"
+
+    # ---- the GCS thread -----------------------------------------------------------------------
+    def _main(self) -> None:
+        asyncio.set_event_loop(self.loop)
+        try:
+            self.loop.run_until_complete(self._serve())
+        except BaseException as e:  # a crash of the GCS: told to the console, never hidden
+            log.exception("the console's GCS thread crashed")
+            self.error = e
+        finally:
+            self._started.set()
+            with self._lock:
+                self._done.set()
+                pending, self._pending = self._pending, set()
+            for fut in pending:
+                if not fut.done():
+                    with contextlib.suppress(Exception):
+                        fut.set_exception(GcsDown(self._why()))
+            self._close_loop()
+            if self.on_stop is not None:
+                with contextlib.suppress(Exception):
+                    self.on_stop(self.error)
+
+    def _close_loop(self) -> None:
+        loop = self.loop
+        with contextlib.suppress(Exception):
+            tasks = asyncio.all_tasks(loop)
+            for t in tasks:
+                t.cancel()
+            if tasks:
+                loop.run_until_complete(asyncio.gather(*tasks, return_exceptions=True))
+            loop.run_until_complete(loop.shutdown_asyncgens())
+        loop.close()
+
+    async def _serve(self) -> None:
+        self._stop = asyncio.Event()
+        self._started.set()
+        publisher = asyncio.create_task(self._publish(), name="console-publish")
+        stop = asyncio.create_task(self._stop.wait())
+        try:
+            await asyncio.wait({publisher, stop}, return_when=asyncio.FIRST_COMPLETED)
+            if publisher.done():
+                publisher.result()  # raises what stopped it
+        except BaseException as e:
+            self.error = e
+            self.say(f"the ground station crashed: {type(e).__name__}: {e}", "bold red")
+        finally:
+            publisher.cancel()
+            stop.cancel()
+            if not self.session.closed and self.session.backend is not None:
+                try:  # the processes go with the console, airborne vehicles are left holding
+                    await asyncio.wait_for(self.session.shutdown(land=False),
+                                           SHUTDOWN_TIMEOUT_S)
+                except BaseException as e:
+                    log.exception("closing the backend failed")
+                    self.say(f"closing the backend: {type(e).__name__}: {e}", "red")
+        if self.error is not None:
+            raise self.error
+
+    async def _publish(self) -> None:
+        """Every ``period``: the vehicles' events to the log and a fresh view."""
+        s = self.session
+        while True:
+            if s.backend is not None and not s.closed:
+                s.check_alive()
+                for text, style in s.events():
+                    self.say(text, style)
+                self.view = s.view()
+                self.seq += 1
+            await asyncio.sleep(self.period)

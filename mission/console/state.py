@@ -9,6 +9,7 @@ one is flying) into a frozen :class:`ConsoleView` that the widgets draw.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -205,6 +206,10 @@ def planned_paths(strategy: object, now: float) -> dict[int, np.ndarray]:
     return out
 
 
+def _xyz(v: Sequence[float]) -> tuple[float, float, float]:
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
 def build_view(
     backend: Backend,
     tracker: Tracker,
@@ -215,7 +220,7 @@ def build_view(
     mission=None,  # mission.hunt.HuntMission or None
     hunt_end: float | None = None,  # backend time the hunt loop ended
     flying: bool = False,  # a mission task is running
-    bounds: tuple[tuple[float, float, float], tuple[float, float, float]],
+    bounds: tuple[Sequence[float], Sequence[float]],  # arena lower, upper corner (ENU)
     capture_radius: float,
 ) -> ConsoleView:
     status = backend.vehicle_status()
@@ -263,8 +268,8 @@ def build_view(
     )
     hunters = {r.sysid: np.asarray(r.position) for r in rows if r.position is not None}
     m = MapData(
-        lower=tuple(bounds[0]),
-        upper=tuple(bounds[1]),
+        lower=_xyz(bounds[0]),
+        upper=_xyz(bounds[1]),
         hunters=hunters,
         trails={s: np.array(tr) for s, tr in tracker.trails.items() if tr},
         target=tpos,

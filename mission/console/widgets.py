@@ -173,14 +173,14 @@ class MapView(Static):
         a = axes_rows(top, "top view (x east, y north)", "x", "y", margin)
         b = axes_rows(side, "side view (x east, z up)", "x", "z", margin)
         width_a = cols + margin + 2
-        rows = []
+        lines = []
         for i in range(max(len(a), len(b))):
             row = a[i].copy() if i < len(a) else Text("")
             row.pad_right(width_a - row.cell_len)
             if i < len(b):
                 row.append_text(b[i])
-            rows.append(row)
-        return Text("\n").join(rows)
+            lines.append(row)
+        return Text("\n").join(lines)
 
 
 def _same(a: Text, b: Text) -> bool:
