@@ -7,6 +7,17 @@ cascade PI (paper eq. 14-16) closes it and each hunter gets an attitude
 quaternion (NED/FRD, as SET_ATTITUDE_TARGET carries it) and a collective
 thrust. A hunter whose link is lost stays in the strategy's picture at its
 last known state, so the others keep their vertices, but gets no command.
+
+Feed-forward (:class:`VehicleFeedForward`, for a strategy that asks for it with a
+``feedforward`` attribute; the baselines do not): the trajectory's acceleration is what the
+vehicle should *do*, not what its controller must be told. The vehicle has linear drag
+(SIH_KDV / SIH_MASS = 1/s: at 4 m/s it loses 4 m/s^2), PX4's velocity loop subtracts
+``MPC_XY_VEL_D_ACC`` times the measured acceleration, and PX4 maps a horizontal
+acceleration to a tilt against ``g`` alone (so an acceleration with a vertical part
+comes out scaled by ``(g + a_z) / g``). Position commands carry the acceleration that,
+through that controller, gives the trajectory's; attitude commands (the GCS's own cascade
+PI) get the drag term only. Without it a hunter flying a 5 m/s^2 plan ends ~1 m short of
+its vertex and creeps in on the position loop alone (~1 s per e-fold).
 """
 
 from __future__ import annotations
@@ -27,6 +38,7 @@ from gcs.hunt.cascade_pi import (
 )
 from gcs.hunt.obstacles import Obstacle, from_payload
 from gcs.hunt.strategy import HunterState, Setpoint, Strategy, TargetState
+from protocol.constants import STANDARD_GRAVITY
 from protocol.payloads import Obstacle as ObstaclePayload
 
 ControlMode = Literal["position", "attitude"]
@@ -53,6 +65,49 @@ class AttitudeCommand:
 Command = PositionCommand | AttitudeCommand
 
 
+@dataclass(frozen=True)
+class VehicleFeedForward:
+    """The vehicle model behind the feed-forward (defaults: the emulated PX4 quad's).
+
+    ``drag_per_mass`` (1/s): linear drag over mass (SIH_KDV / SIH_MASS);
+    ``vel_d_xy`` / ``vel_d_z``: PX4's velocity D gains on the measured acceleration
+    (MPC_XY_VEL_D_ACC, MPC_Z_VEL_D_ACC); ``min_lift_frac``: the smallest ``(g + a_z) / g``
+    the tilt correction divides by (a hard descent would otherwise blow it up).
+    """
+
+    drag_per_mass: float = 0.8
+    vel_d_xy: float = 0.2
+    vel_d_z: float = 0.0
+    min_lift_frac: float = 0.3
+    tilt_correction: bool = True
+    drag_z_frac: float = 1.0
+    gravity: float = STANDARD_GRAVITY
+
+    def position(self, accel: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        """The acceleration setpoint (ENU, (..., 3)) for PX4's position controller so the
+        vehicle accelerates at ``accel`` while flying at ``velocity``."""
+        a = np.array(accel, dtype=float)
+        a[..., :2] *= 1.0 + self.vel_d_xy
+        a[..., 2] *= 1.0 + self.vel_d_z
+        drag = self.drag_per_mass * np.asarray(velocity, dtype=float)
+        a[..., :2] += drag[..., :2]
+        a[..., 2] += self.drag_z_frac * drag[..., 2]
+        g = self.gravity
+        if not self.tilt_correction:
+            return a
+        lift = np.maximum(g + a[..., 2], self.min_lift_frac * g)
+        a[..., :2] *= (g / lift)[..., None]
+        return a
+
+    def attitude(self, accel: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        """The acceleration feed-forward for the GCS's cascade PI (it maps the thrust vector
+        itself): the trajectory's plus what drag takes."""
+        return np.asarray(accel, dtype=float) + self.drag_per_mass * np.asarray(velocity, float)
+
+
+DEFAULT_FEEDFORWARD = VehicleFeedForward()
+
+
 def hunt_obstacles(obstacles: Sequence[ObstaclePayload]) -> tuple[Obstacle, ...]:
     """The planner's geometry of the obstacles the picture holds."""
     return tuple(from_payload(o) for o in obstacles)
@@ -76,6 +131,10 @@ class HuntController:
         self.gains = gains
         self.limits = limits
         self._pi: dict[int, PIState] = {}
+        ff = getattr(strategy, "feedforward", None)
+        self.feedforward: VehicleFeedForward | None = (
+            ff if isinstance(ff, VehicleFeedForward) else None
+        )
 
     def _integral(self, sysid: int) -> np.ndarray:
         pi = self._pi.get(sysid)
@@ -104,20 +163,26 @@ class HuntController:
                 self._pi.pop(sp.sysid, None)  # restart the integrator when it comes back
                 continue
             if self.control == "position":
-                out[sp.sysid] = PositionCommand(sp.position, sp.velocity, sp.acceleration, sp.yaw)
+                acc = sp.acceleration
+                if self.feedforward is not None:
+                    acc = self.feedforward.position(acc, sp.velocity)
+                out[sp.sysid] = PositionCommand(sp.position, sp.velocity, acc, sp.yaw)
             else:
                 live.append(sp)
         if live:
             # One vectorised cascade-PI step for every linked hunter.
             hs = [by_id[sp.sysid] for sp in live]
             state = PIState(np.array([self._integral(sp.sysid) for sp in live]))
+            acc_ff = np.array([sp.acceleration for sp in live])
+            if self.feedforward is not None:
+                acc_ff = self.feedforward.attitude(acc_ff, np.array([sp.velocity for sp in live]))
             att, state = position_control(
                 state,
                 np.array([h.position for h in hs]),
                 np.array([h.velocity for h in hs]),
                 np.array([sp.position for sp in live]),
                 np.array([sp.velocity for sp in live]),
-                np.array([sp.acceleration for sp in live]),
+                acc_ff,
                 np.array([sp.yaw if sp.yaw is not None else 0.0 for sp in live]),
                 dt,
                 self.gains,

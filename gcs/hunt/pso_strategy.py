@@ -56,6 +56,7 @@ import numpy as np
 
 from gcs.hunt.allocation import CostName, reassign
 from gcs.hunt.avoidance import AvoidanceParams, avoidance_accel
+from gcs.hunt.controller import VehicleFeedForward
 from gcs.hunt.formation import Formation
 from gcs.hunt.obstacle_guard import GuardParams, guard_setpoints
 from gcs.hunt.obstacles import Box, Cylinder, Obstacle, inflated, penetration
@@ -93,6 +94,16 @@ class PSOStrategyConfig:
     nudge_max: float = field(default=0.3, metadata={"ge": 0.0})
     arena: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
     guard: GuardParams | None = field(default_factory=GuardParams)
+    # Tracking (module docstring): the time law's jerk window (TrajectoryLimits.jerk_time_s),
+    # how far ahead the acceleration feed-forward is sampled (the vehicle's tilt lag), and
+    # the vehicle model the controller turns it into commands with (None: as planned).
+    jerk_time_s: float = field(default=0.3, metadata={"ge": 0.0})
+    feedforward_lead_s: float = field(default=0.1, metadata={"ge": 0.0})
+    feedforward: VehicleFeedForward | None = field(default_factory=VehicleFeedForward)
+    # After arrival: extra position gain (1/s) on top of the vehicle's (MPC_XY_P 0.95) as a
+    # velocity feed-forward towards the live vertex, at most arrive_speed_max; 0: off.
+    arrive_gain: float = field(default=1.0, metadata={"ge": 0.0})
+    arrive_speed_max: float = field(default=1.0, metadata={"ge": 0.0})
 
 
 @dataclass(frozen=True, eq=False)
@@ -142,12 +153,12 @@ def _centre3(o: Obstacle) -> np.ndarray:
 def _shape(o: Obstacle) -> Obstacle:
     """The obstacle moved to the origin: equal for two pictures of one moving obstacle."""
     zero = (0.0, 0.0) if isinstance(o, Cylinder) else (0.0, 0.0, 0.0)
-    return dataclasses.replace(o, center=zero)
+    return dataclasses.replace(o, center=zero)  # type: ignore[arg-type]
 
 
 def _moved(o: Obstacle, d: np.ndarray) -> Obstacle:
     c = np.asarray(o.center, dtype=float) + np.asarray(d, dtype=float)[: len(o.center)]
-    return dataclasses.replace(o, center=tuple(float(x) for x in c))
+    return dataclasses.replace(o, center=tuple(float(x) for x in c))  # type: ignore[arg-type]
 
 
 def _size(o: Obstacle) -> float:
@@ -394,7 +405,18 @@ class PSOStrategy:
         tangent = pts[min(1, len(pts) - 1)] - pts[0]
         norm = float(np.linalg.norm(tangent))
         v0 = max(float(vel @ tangent) / norm, 0.0) if norm > 1e-9 else 0.0
-        return time_parameterise(pts, self.config.limits, v_start=v0)
+        return time_parameterise(pts, self._limits(), v_start=v0)
+
+    def _limits(self) -> TrajectoryLimits:
+        lim = self.config.limits
+        if lim.jerk_time_s != self.config.jerk_time_s:
+            lim = dataclasses.replace(lim, jerk_time_s=self.config.jerk_time_s)
+        return lim
+
+    @property
+    def feedforward(self) -> VehicleFeedForward | None:
+        """The vehicle model :class:`gcs.hunt.controller.HuntController` compensates with."""
+        return self.config.feedforward
 
     def _replan(
         self,
@@ -436,7 +458,7 @@ class PSOStrategy:
             keep = np.zeros(n, dtype=bool)
             if old is not None:
                 same = assignment == old.assignment
-                for i in np.flatnonzero(same):
+                for i in (int(k) for k in np.flatnonzero(same)):
                     traj = old.trajectories[i]
                     tau = t - old.start(i)
                     if tau >= traj.duration:
@@ -529,10 +551,20 @@ class PSOStrategy:
             tau = t - plan.start(i)
             if tau < traj.duration:
                 pos_sp[i], vel_sp[i], acc_sp[i] = traj.sample(tau)
+                if cfg.feedforward_lead_s > 0.0:
+                    # the tilt takes this long to follow: ask for the acceleration early
+                    acc_sp[i] = traj.sample(tau + cfg.feedforward_lead_s)[2]
             else:  # arrived: track the live vertex
                 pos_sp[i] = target.position + plan.vertex_offset(i)
                 vel_sp[i] = target.velocity
                 acc_sp[i] = 0.0
+                if cfg.arrive_gain > 0.0:
+                    # the vehicle's own position loop alone creeps in (~1 s per e-fold)
+                    push = cfg.arrive_gain * (pos_sp[i] - np.asarray(hunters[i].position))
+                    norm_push = float(np.linalg.norm(push))
+                    if norm_push > cfg.arrive_speed_max:
+                        push *= cfg.arrive_speed_max / norm_push
+                    vel_sp[i] = vel_sp[i] + push
         if cfg.avoidance is not None and n > 1:
             q = np.array([h.position for h in hunters])
             p = np.array([h.velocity for h in hunters])

@@ -20,6 +20,21 @@ linear in ``s`` and a straight path gets the exact trapezoidal / triangular
 profile: 4.36 m at a_max 5 m/s^2 takes ``2 sqrt(d / a) = 1.87 s``.
 Before ``t = 0`` the trajectory is at the start (with ``v_start``), after the
 end it holds the end point at rest.
+
+Jerk limit (``TrajectoryLimits.jerk_time_s`` = ``W`` > 0): that profile has steps in its
+acceleration (0 -> a_max at the start, +a_max -> -a_max at the switch, -a_max -> 0 at the
+end), which a multicopter cannot follow: its tilt takes a few tenths of a second to change,
+so it falls behind and reaches the end still moving or short of it. The time law is then
+the profile's arc length ``s(t)`` averaged over a moving window of ``W`` (a box FIR, the
+classic S-curve smoothing of CNC trajectory generators): ``s_W(t) = (1/W) integral of
+s over [t + sigma - W, t + sigma]``. Its speed and acceleration are window differences of
+``s`` and ``v``, so every acceleration step becomes a linear ramp of duration ``W``
+(|jerk| <= 2 a_max / W), the speed and tangential acceleration never exceed the profile's,
+the path is the same, and it ends at rest exactly at the end point, ``W - sigma`` later.
+From rest ``sigma = 0`` (it starts at rest at the start); a trajectory that starts moving
+(a replan in flight, ``v_start`` > 0) extends ``s`` backwards at ``v_start`` and shifts the
+window by ``sigma = (W / 2) min(1, v_start / 1 m/s)``, so its first sample is within a few
+centimetres of the start at about ``v_start``.
 """
 
 from __future__ import annotations
@@ -31,6 +46,7 @@ import numpy as np
 from scipy.linalg import solve_banded
 
 _MIN_STEP = 1e-9
+_SHIFT_FULL_SPEED = 1.0  # m/s: from this start speed on the window is shifted by W / 2
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,10 +110,13 @@ class TrajectoryLimits:
     lateral_frac: float = 0.8
     vz_up_max: float | None = 3.0
     vz_down_max: float | None = 1.5
+    jerk_time_s: float = 0.0  # moving-average window of the time law (module docstring)
 
     def __post_init__(self) -> None:
         if not (self.v_max > 0.0 and self.a_max > 0.0 and 0.0 < self.lateral_frac < 1.0):
             raise ValueError("need v_max > 0, a_max > 0 and 0 < lateral_frac < 1")
+        if not self.jerk_time_s >= 0.0:
+            raise ValueError("jerk_time_s must be >= 0")
         for vz in (self.vz_up_max, self.vz_down_max):
             if vz is not None and not vz > 0.0:
                 raise ValueError("vz_up_max and vz_down_max must be positive (or None)")
@@ -117,15 +136,40 @@ class Trajectory:
     curve: PathCurve | None  # p(s); None for a stationary trajectory
     start: np.ndarray  # (3,)
     end: np.ndarray  # (3,)
+    window: float = 0.0  # jerk limit: moving-average window W of the time law (s)
+    shift: float = 0.0  # the window's shift sigma (s), 0 <= sigma <= W / 2
 
     @property
     def duration(self) -> float:
-        return float(self.times[-1])
+        return float(self.times[-1]) + self.window - self.shift
 
     @property
     def length(self) -> float:
         return float(self.arc[-1])
 
+    def _law(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The (unsmoothed) profile at ``t``: arc s, speed v, tangential acceleration a and
+        the integral of s from 0; before 0 at ``v_start`` backwards, after the end at rest."""
+        end = float(self.times[-1])
+        tc = np.clip(t, 0.0, end)
+        k = np.clip(np.searchsorted(self.times, tc, side="right") - 1, 0, self.times.size - 2)
+        tau = tc - self.times[k]
+        a = self.tangential[k]
+        v0 = self.speed[k]
+        dt = np.diff(self.times)
+        seg = self.arc[:-1] * dt + self.speed[:-1] * dt**2 / 2 + self.tangential * dt**3 / 6
+        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        s = self.arc[k] + v0 * tau + 0.5 * a * tau * tau
+        integral = cum[k] + self.arc[k] * tau + v0 * tau**2 / 2 + a * tau**3 / 6
+        v = v0 + a * tau
+        before, after = t < 0.0, t >= end
+        vs = float(self.speed[0])
+        s = np.where(before, vs * t, np.where(after, self.length, s))
+        v = np.where(before, vs, np.where(after, 0.0, v))
+        a = np.where(before | after, 0.0, a)
+        integral = np.where(before, 0.5 * vs * t * t,
+                            np.where(after, cum[-1] + self.length * (t - end), integral))
+        return s, v, a, integral
     def sample(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity, acceleration at time(s) ``t`` (scalar -> (3,), (T,) -> (T, 3))."""
         t_arr = np.asarray(t, dtype=float)
@@ -136,15 +180,25 @@ class Trajectory:
             zero = np.zeros((t_arr.size, 3))
             out = (pos, zero, zero.copy())
         else:
-            tc = np.clip(t_arr, 0.0, self.duration)
-            k = np.clip(np.searchsorted(self.times, tc, side="right") - 1, 0, self.times.size - 2)
-            tau = tc - self.times[k]
-            a = self.tangential[k]
-            v = self.speed[k] + a * tau
-            s = np.clip(self.arc[k] + self.speed[k] * tau + 0.5 * a * tau * tau, 0.0, self.length)
             ended = t_arr >= self.duration
+            if self.window > 0.0:
+                w = self.window
+                hi = np.maximum(t_arr, 0.0) + self.shift
+                s1, v1, _, i1 = self._law(hi)
+                s0, v0, _, i0 = self._law(hi - w)
+                s = np.minimum((i1 - i0) / w, self.length)  # < 0 (cm) is extrapolated
+                v = (s1 - s0) / w
+                a = (v1 - v0) / w
+                before = t_arr < 0.0
+                v = np.where(before, self.speed[0], v)
+                a = np.where(before, 0.0, a)
+            else:
+                tc = np.clip(t_arr, 0.0, self.duration)
+                s, v, a, _ = self._law(tc)
+                s = np.clip(s, 0.0, self.length)
+                a = np.where(t_arr < 0.0, 0.0, a)
             v = np.where(ended, 0.0, v)
-            a = np.where(ended | (t_arr < 0.0), 0.0, a)
+            a = np.where(ended, 0.0, a)
             d1 = self.curve(s, 1)
             d2 = self.curve(s, 2)
             pos = self.curve(s)
@@ -227,13 +281,15 @@ def time_parameterise(
         hi = max(v2[k + 1], min(v2[k], v2[k + 1] + 2.0 * a_max * dsl[k]))
         a_t = math.sqrt(max(a2 - (ksg[k] * hi) ** 2, 0.0))
         v2[k] = min(v2[k], v2[k + 1] + 2.0 * a_t * dsl[k])
-    v2 = np.array(v2)
-    speed = np.sqrt(v2)
-    tangential = (v2[1:] - v2[:-1]) / (2.0 * ds)
+    v2a = np.array(v2)
+    speed = np.sqrt(v2a)
+    tangential = (v2a[1:] - v2a[:-1]) / (2.0 * ds)
     dt = 2.0 * ds / np.maximum(speed[1:] + speed[:-1], 1e-12)
     times = np.concatenate([[0.0], np.cumsum(dt)])
+    window = float(limits.jerk_time_s)
+    shift = 0.5 * window * min(1.0, float(speed[0]) / _SHIFT_FULL_SPEED)
     return Trajectory(times=times, arc=arc, speed=speed, tangential=tangential, curve=curve,
-                      start=curve(0.0), end=pts[-1].copy())
+                      start=curve(0.0), end=pts[-1].copy(), window=window, shift=shift)
 
 
 def rest_to_rest_time(

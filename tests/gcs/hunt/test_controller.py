@@ -7,7 +7,12 @@ from collections.abc import Sequence
 import numpy as np
 import pytest
 
-from gcs.hunt.controller import AttitudeCommand, HuntController, PositionCommand
+from gcs.hunt.controller import (
+    AttitudeCommand,
+    HuntController,
+    PositionCommand,
+    VehicleFeedForward,
+)
 from gcs.hunt.obstacles import Obstacle
 from gcs.hunt.strategy import HunterState, Setpoint, TargetState
 
@@ -127,3 +132,46 @@ def test_reset_resets_the_strategy_and_the_integrators():
 def test_unknown_control_mode_is_refused():
     with pytest.raises(ValueError, match="position or attitude"):
         HuntController(FixedStrategy({}), "velocity")  # type: ignore[arg-type]
+
+
+class FeedForwardStrategy(FixedStrategy):
+    """The stand-in asking for the vehicle-model feed-forward, with a velocity setpoint."""
+
+    def __init__(self, goals, acc, vel, feedforward) -> None:
+        super().__init__(goals, acc)
+        self.vel = vel
+        self.feedforward = feedforward
+
+    def step(self, t, hunters, target, obstacles):
+        return [
+            Setpoint(h.sysid, self.goals[h.sysid], self.vel, self.acc, yaw=0.0) for h in hunters
+        ]
+
+
+def test_feedforward_model_of_px4_drag_d_term_and_tilt():
+    ff = VehicleFeedForward(drag_per_mass=1.0, vel_d_xy=0.2, vel_d_z=0.0)
+    # level: (1 + D) a + drag v, no vertical part -> no tilt correction
+    np.testing.assert_allclose(ff.position(np.array([2.0, 0.0, 0.0]), np.array([3.0, 0.0, 0.0])),
+                               [2.4 + 3.0, 0.0, 0.0])
+    # climbing at 2 m/s^2: PX4 gives (g + a_z) / g of a horizontal command: asked less
+    a = ff.position(np.array([1.0, 0.0, 2.0]), np.zeros(3))
+    assert a[2] == pytest.approx(2.0)
+    assert a[0] == pytest.approx(1.2 * GRAVITY / (GRAVITY + 2.0))
+    # attitude (the GCS's own thrust mapping): drag only
+    np.testing.assert_allclose(ff.attitude(np.array([1.0, 0.0, 0.0]), np.array([0.0, 2.0, 0.0])),
+                               [1.0, 2.0, 0.0])
+
+
+def test_feedforward_applies_only_to_a_strategy_that_asks_for_it():
+    goals = {1: np.array([1.0, 2.0, 3.0])}
+    acc, vel = np.array([1.0, 0.0, 0.0]), np.array([2.0, 0.0, 0.0])
+    ff = VehicleFeedForward(drag_per_mass=1.0, vel_d_xy=0.2)
+    plain = HuntController(FixedStrategy(goals, acc=acc), "position")
+    cmd = plain.tick(0.0, 0.05, _hunters((0, 0, 3)), TARGET, ())[1]
+    assert isinstance(cmd, PositionCommand)
+    np.testing.assert_array_equal(cmd.acceleration, acc)  # the baselines: as they send it
+    asks = HuntController(FeedForwardStrategy(goals, acc, vel, ff), "position")
+    cmd = asks.tick(0.0, 0.05, _hunters((0, 0, 3)), TARGET, ())[1]
+    assert isinstance(cmd, PositionCommand)
+    np.testing.assert_allclose(cmd.acceleration, [1.2 + 2.0, 0.0, 0.0])
+    np.testing.assert_array_equal(cmd.velocity, vel)

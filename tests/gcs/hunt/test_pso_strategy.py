@@ -82,7 +82,9 @@ def test_fig7_moving_target_is_encircled_without_assignment_flips():
     err = np.linalg.norm(pos - (target.position + OFFSETS[list(assignments[-1])]), axis=1)
     assert err.max() < 0.3
     assert len(set(assignments)) == 1  # hysteresis + capture lock: no switching
-    np.testing.assert_allclose(vel, np.tile(target.velocity, (4, 1)), atol=1e-12)
+    # the target's velocity, plus the arrival push (arrive_gain 1/s) on this kinematic loop's
+    # one-tick lag behind the moving vertex (0.1 m/s * 0.05 s)
+    np.testing.assert_allclose(vel, np.tile(target.velocity, (4, 1)), atol=0.006)
     assert strategy.replans >= 8  # periodic replanning happened (every 5 s)
 
 

@@ -165,3 +165,45 @@ def test_climb_and_descent_rates_are_limited():
     assert v.max() == pytest.approx(3.0 * math.sqrt(2.0), abs=1e-6)
     with pytest.raises(ValueError, match="vz_up_max"):
         TrajectoryLimits(vz_up_max=0.0)
+
+
+def _jerk_limited(v_start: float = 0.0):
+    limits = TrajectoryLimits(jerk_time_s=0.3)
+    plain = time_parameterise(np.linspace([4.0, 4.0, 5.0], [1.0, 1.0, 4.0], 50),
+                              TrajectoryLimits(), v_start=v_start)
+    traj = time_parameterise(np.linspace([4.0, 4.0, 5.0], [1.0, 1.0, 4.0], 50), limits,
+                             v_start=v_start)
+    return plain, traj
+
+
+def test_jerk_window_makes_an_s_curve_that_ends_at_rest_on_the_end():
+    plain, traj = _jerk_limited()
+    assert traj.duration == pytest.approx(plain.duration + 0.3)  # 1.87 s + W from rest
+    t = np.linspace(0.0, traj.duration + 0.5, 6001)
+    p, v, a = traj.sample(t)
+    h = t[1] - t[0]
+    np.testing.assert_allclose(p[0], [4.0, 4.0, 5.0], atol=1e-9)
+    assert np.linalg.norm(v[0]) == 0.0 and np.linalg.norm(a[0]) < 1e-9
+    np.testing.assert_allclose(p[-1], [1.0, 1.0, 4.0], atol=1e-12)
+    end = t >= traj.duration
+    assert np.all(np.linalg.norm(v[end], axis=1) == 0.0)
+    assert np.linalg.norm(p[end] - [1.0, 1.0, 4.0], axis=1).max() < 1e-9
+    # consistent derivatives; the limits hold; |jerk| <= 2 a_max / W
+    np.testing.assert_allclose(np.gradient(p, h, axis=0)[2:-2], v[2:-2], atol=2e-3)
+    np.testing.assert_allclose(np.gradient(v, h, axis=0)[2:-2], a[2:-2], atol=2e-2)
+    assert np.linalg.norm(a, axis=1).max() <= 5.0 + 1e-9
+    assert np.linalg.norm(v, axis=1).max() <= 5.0
+    jerk = np.linalg.norm(np.diff(a, axis=0), axis=1) / h
+    assert jerk.max() <= 2.0 * 5.0 / 0.3 * 1.01
+    # the path is the plain one: same length along the samples
+    assert np.linalg.norm(np.diff(p, axis=0), axis=1).sum() == pytest.approx(plain.length, rel=1e-3)
+
+
+def test_jerk_window_from_a_moving_start_is_continuous():
+    _, traj = _jerk_limited(v_start=3.0)
+    p, v, _ = traj.sample(0.0)
+    assert np.linalg.norm(p - [4.0, 4.0, 5.0]) < 0.02  # within centimetres of the start
+    assert np.linalg.norm(v) == pytest.approx(3.0, rel=0.1)
+    t = np.linspace(0.0, traj.duration, 3001)
+    pos, vel, _ = traj.sample(t)
+    np.testing.assert_allclose(np.gradient(pos, t[1] - t[0], axis=0)[2:-2], vel[2:-2], atol=5e-3)
