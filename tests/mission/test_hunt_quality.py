@@ -29,7 +29,25 @@ def test_fig7_intercepts_the_circling_target(tmp_path):
     r = _run(tmp_path, "fig7")
     bound, hold = r["capture_time_bound_s"], 1.0  # the bound includes the 1 s hold
     assert r["captured"] and r["collisions"] == 0
-    assert r["capture_time_s"] <= 1.2 * bound  # measured 4.61 s against 3.88 s
-    assert r["total_path_length_m"] <= 1.06 * r["lower_bound_m"]  # measured 29.38 / 27.98 m
+    assert r["capture_time_s"] <= 1.0 * bound  # measured 3.74 s against 3.88 s (was 4.61)
+    assert r["total_path_length_m"] <= 1.04 * r["lower_bound_m"]  # 28.85 / 27.98 m (was 29.38)
     assert r["capture_time_s"] - hold <= 1.3 * (bound - hold)  # flight 3.61 s / 2.88 s
     assert r["mean_tracking_error_m"] < 0.15  # tracks with velocity feed-forward
+
+
+@pytest.mark.parametrize(
+    ("scenario", "length_ratio", "capture_ratio"),
+    [
+        # measured (seed 1): fig4 1.011 / 3.60 s of 2.87 s; fig5 1.023 / 3.36 of 3.31;
+        # fig6 1.034-1.048 / 3.55-3.84 of 3.31. Before the jerk-limited time law and the
+        # vehicle-model feed-forward: 1.025 / 4.42 s, 1.033 / 3.79 s, 1.059 / 4.14 s.
+        ("fig4", 1.015, 1.3),
+        ("fig5", 1.025, 1.05),
+        ("fig6", 1.05, 1.2),
+    ],
+)
+def test_static_figures_end_on_the_vertices(tmp_path, scenario, length_ratio, capture_ratio):
+    r = _run(tmp_path, scenario)
+    assert r["captured"] and r["collisions"] == 0
+    assert r["total_path_length_m"] <= length_ratio * r["lower_bound_m"]
+    assert r["capture_time_s"] <= capture_ratio * r["capture_time_bound_s"]
