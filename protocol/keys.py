@@ -8,6 +8,9 @@
     hunt/<arena>/alive/<role>/<id>        liveliness tokens (role: world, vehicle, gcs, ...)
     hunt/<arena>/world/control/<what>     operator commands to a simulated world
                                           (protocol.gcs_state; e.g. move_target)
+    hunt/<arena>/gcs/<what>               the ground station's state for watchers
+                                          (protocol.gcs_state: status, vehicles, plan, events)
+    hunt/<arena>/alive/gcs/<id>           a ground station is up (its liveliness token)
 
 ``<arena>`` separates simultaneous runs on one zenoh network. Every variable part is one key
 chunk: non-empty, and free of ``/`` and of the characters zenoh reserves for globs and
@@ -89,6 +92,30 @@ def world_control_key(arena: str, what: str) -> str:
     return f"{arena_prefix(arena)}/world/control/{validate_chunk(what, 'control')}"
 
 
+GCS_STATUS = "status"
+GCS_VEHICLES = "vehicles"
+GCS_PLAN = "plan"
+GCS_EVENTS = "events"
+GCS_PARTS = (GCS_STATUS, GCS_VEHICLES, GCS_PLAN, GCS_EVENTS)
+
+
+def gcs_key(arena: str, what: str) -> str:
+    """Where the ground station publishes one part of its state (``GCS_PARTS``)."""
+    if what not in GCS_PARTS:
+        raise InvalidName(f"gcs part must be one of {', '.join(GCS_PARTS)}, got {what!r}")
+    return f"{arena_prefix(arena)}/gcs/{what}"
+
+
+def gcs_selector(arena: str) -> str:
+    """Every part of the ground station's state of an arena."""
+    return f"{arena_prefix(arena)}/gcs/*"
+
+
+def gcs_alive_key(arena: str, ident: str | int) -> str:
+    """A ground station's liveliness token."""
+    return alive_key(arena, ROLE_GCS, ident)
+
+
 def target_selector(arena: str) -> str:
     """All targets of an arena."""
     return f"{arena_prefix(arena)}/target/*"
@@ -116,7 +143,7 @@ class ParsedKey:
     """A concrete key of our layout, split into its parts."""
 
     arena: str
-    kind: str  # "target", "obstacles", "truth/vehicle" or "alive"
+    kind: str  # "target", "obstacles", "truth/vehicle", "alive" or "gcs"
     ident: str
     role: str | None = None  # only for "alive"
 
@@ -136,6 +163,8 @@ def parse_key(key: str) -> ParsedKey | None:
         return ParsedKey(arena, rest[0], rest[1])
     if len(rest) == 3 and rest[0] == "truth" and rest[1] == "vehicle":
         return ParsedKey(arena, "truth/vehicle", rest[2])
+    if len(rest) == 2 and rest[0] == "gcs" and rest[1] in GCS_PARTS:
+        return ParsedKey(arena, "gcs", rest[1])
     if len(rest) == 3 and rest[0] == "alive":
         return ParsedKey(arena, "alive", rest[2], role=rest[1])
     return None
