@@ -184,7 +184,20 @@ class MavlinkLink(asyncio.DatagramProtocol):
                 if self.tlog is not None:
                     self.tlog.write(frame)
         if keep:
-            self._deliver(self._parse(b"".join(keep)), addr)
+            self._deliver(self._decode_frames(keep), addr)
+
+    def _decode_frames(self, frames: list[bytes]) -> list[MAVLinkMessage]:
+        """Whole frames (found by :func:`split_v2`) decoded one by one, without pymavlink's
+        byte-by-byte parser; one with a bad checksum or an unknown id is counted and dropped."""
+        out = []
+        for frame in frames:
+            try:
+                msg = self._mav.decode(bytearray(frame))
+            except Exception:  # pymavlink raises MAVError (checksum, length, unknown id)
+                self.stats["bad_frame"] += 1
+                continue
+            out.append(msg)
+        return out
 
     def _signed_ok(self, frame: bytes | bytearray, sysid: int, compid: int, msgid: int) -> bool:
         assert self._checker is not None

@@ -69,3 +69,12 @@ def test_decode_none_decodes_everything_and_garbage_still_counts():
     link2, got2, _ = _link()
     link2.datagram_received(b"\xfd\x05garbage-that-is-not-a-frame", ("127.0.0.1", 14580))
     assert got2 == [] and link2.stats["rx"] == 0
+
+
+def test_a_frame_with_a_bad_checksum_is_dropped_and_counted():
+    link, got, _ = _link()
+    bad = bytearray(_frame(1, _pos()))
+    bad[-1] ^= 0xFF
+    link.datagram_received(bytes(bad) + _frame(1, _hb()), ("127.0.0.1", 14580))
+    assert [m.get_type() for m in got] == ["HEARTBEAT"]
+    assert link.stats["bad_frame"] == 1
