@@ -72,6 +72,29 @@ def _zenoh_config(args: argparse.Namespace) -> Path | None:
     return path
 
 
+_ZENOH_LISTEN_HELP = (
+    "the port of the zenoh router this run hosts, as tcp/127.0.0.1:PORT (default: a free "
+    "port, printed at start): where `uav-hunt console --attach` watchers connect"
+)
+
+
+def _zenoh_listen(args: argparse.Namespace) -> int | None:
+    """--zenoh-listen PROTO/127.0.0.1:PORT as the port (None when not given)."""
+    from mission.errors import UserError
+
+    value = getattr(args, "zenoh_listen", None)
+    if not value:
+        return None
+    if getattr(args, "inprocess", False):
+        raise UserError("--zenoh-listen goes with SITL or --external runs (no zenoh in-process)")
+    _, _, address = value.partition("/")
+    host, _, port = address.rpartition(":")
+    if "/" not in value or host != "127.0.0.1" or not port.isdigit() or not 0 < int(port) < 65536:
+        raise UserError(f"--zenoh-listen {value}: expected tcp/127.0.0.1:PORT (the router "
+                        "listens on loopback only)")
+    return int(port)
+
+
 def _signing_key(args: argparse.Namespace) -> bytes | None:
     """The key of --signing-key FILE, else of UAV_HUNT_SIGNING_KEY (hex), else None."""
     from mission.errors import UserError
@@ -128,6 +151,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--signing-key", metavar="FILE", help=_SIGNING_HELP)
     run.add_argument("--zenoh-config", metavar="FILE", help=_ZENOH_CONFIG_HELP)
+    run.add_argument("--zenoh-listen", metavar="ENDPOINT", help=_ZENOH_LISTEN_HELP)
     run.add_argument("--no-plots", action="store_true")
     run.add_argument("--json", action="store_true", help="print the report as JSON")
 
@@ -159,7 +183,8 @@ def build_parser() -> argparse.ArgumentParser:
     con = sub.add_parser(
         "console", help="the operator console: see the fleet and the hunt live, command it"
     )
-    con.add_argument("scenario", help="a scenario file, or a shipped name (see `scenarios`)")
+    con.add_argument("scenario", nargs="?",
+                     help="a scenario file, or a shipped name (see `scenarios`)")
     con.add_argument("--strategy", help="the strategy of the first hunt (`strategy` changes it)")
     con.add_argument("--control", choices=["position", "attitude"])
     con.add_argument("--speed", type=_speed, help="simulation speed factor K")
@@ -173,8 +198,18 @@ def build_parser() -> argparse.ArgumentParser:
     con.add_argument("--connect", action="append", default=[], metavar="URL",
                      help="with --external: connection per vehicle (default PX4 SITL ports)")
     con.add_argument("--signing-key", metavar="FILE", help=_SIGNING_HELP)
-    con.add_argument("--zenoh-config", metavar="FILE", help=_ZENOH_CONFIG_HELP)
+    con.add_argument("--zenoh-config", metavar="FILE", help=_ZENOH_CONFIG_HELP
+                     + "; with --attach: the watcher's own client config")
+    con.add_argument("--zenoh-listen", metavar="ENDPOINT", help=_ZENOH_LISTEN_HELP)
     con.add_argument("--no-plots", action="store_true")
+    con.add_argument("--attach", action="store_true",
+                     help="watch a running `uav-hunt run` or console, read-only, over zenoh "
+                     "(no SCENARIO)")
+    con.add_argument("--arena", help="with --attach: the arena to watch (default: the only "
+                     "ground station up, or the SCENARIO's)")
+    con.add_argument("--zenoh-connect", action="append", default=[], metavar="ENDPOINT",
+                     help="with --attach: the zenoh router to connect to (repeatable; default "
+                     "tcp/127.0.0.1:7447; `uav-hunt run` prints its own)")
 
     sub.add_parser("scenarios", help="list the shipped scenarios")
     from mission.standalone import add_vehicles_parser, add_world_parser
@@ -261,6 +296,7 @@ def _run(args) -> int:
         on_abort=args.on_abort,
         signing_key=_signing_key(args),
         zenoh_config=_zenoh_config(args),
+        zenoh_listen_port=_zenoh_listen(args),
     )
     report = execute_run(scenario, options)
     if args.json:
@@ -278,6 +314,12 @@ def _console(args) -> int:
     from mission.run import RunOptions, speed_policy
     from mission.strategies import AVAILABLE
 
+    if args.attach:
+        return _attach(args)
+    if args.scenario is None:
+        return _fail("console: give a SCENARIO (or --attach to watch a running ground station)")
+    if args.arena or args.zenoh_connect:
+        return _fail("--arena and --zenoh-connect go with --attach")
     scenario = _load(args.scenario, args)
     if scenario.strategy.name not in AVAILABLE:
         return _fail(f"--strategy: unknown {scenario.strategy.name!r} "
@@ -297,8 +339,39 @@ def _console(args) -> int:
         external_connections=tuple(args.connect),
         signing_key=_signing_key(args),
         zenoh_config=_zenoh_config(args),
+        zenoh_listen_port=_zenoh_listen(args),
     )
     return run_console(scenario, options)
+
+
+def _attach(args) -> int:
+    """console --attach: a read-only watcher of a ground station, over zenoh alone."""
+    from mission.console.attach import run_attach
+    from mission.errors import UserError
+    from protocol.keys import InvalidName, validate_arena
+    from protocol.zenoh_session import ZenohConfigError, ZenohOptions, ZenohUnavailable
+
+    flying = [f"--{n.replace('_', '-')}" for n in ("inprocess", "external", "strategy",
+              "control", "speed", "seed", "out", "signing_key", "zenoh_listen")
+              if getattr(args, n, None)] + (["--connect"] if args.connect else [])
+    if flying:
+        return _fail(f"--attach watches, it flies nothing: {', '.join(flying)} not with it")
+    arena = args.arena
+    if arena is None and args.scenario is not None:
+        arena = _load(args.scenario, args).arena.name
+    try:
+        if arena is not None:
+            validate_arena(arena)
+    except InvalidName as e:
+        return _fail(f"--arena: {e}")
+    config = Path(args.zenoh_config) if args.zenoh_config else None
+    if config is not None and not config.is_file():
+        raise UserError(f"--zenoh-config {args.zenoh_config}: no such file")
+    options = ZenohOptions(connect=tuple(args.zenoh_connect), config_file=config)
+    try:
+        return run_attach(arena, options)
+    except (ZenohUnavailable, ZenohConfigError) as e:
+        raise UserError(str(e)) from None
 
 
 def _metres(value: float | None) -> str:

@@ -53,6 +53,9 @@ class RunOptions:
     # zenoh config of the router the run hosts; the children's role configs sit next to it
     # (mission.backends.launcher; e.g. examples/zenoh/secure/router.json5). None: no auth, no ACL.
     zenoh_config: Path | None = None
+    # the port on 127.0.0.1 of the router the run hosts (--zenoh-listen; None: a free one),
+    # where `uav-hunt console --attach` watchers connect
+    zenoh_listen_port: int | None = None
 
 
 def speed_policy(
@@ -137,6 +140,7 @@ async def open_backend(scenario: Scenario, options: RunOptions) -> Backend:
         vehicles=options.mode == "sitl",
         signing_key=options.signing_key,
         zenoh_config=options.zenoh_config,
+        listen_port=options.zenoh_listen_port,
     )
     try:
         k = scenario.speed_factor
@@ -205,10 +209,21 @@ async def _fly(
     flown: _Flown,
 ) -> None:
     backend = await open_backend(scenario, options)
+    mirror = _watchable(backend, scenario, options)
+    if mirror is not None:
+        report_progress = on_progress
+
+        def on_progress(p: Progress) -> None:
+            mirror.progress(p.phase)
+            if report_progress is not None:
+                report_progress(p)
+
     try:
         mission = flown.mission = HuntMission(
             scenario, backend, control=options.control, on_progress=on_progress
         )
+        if mirror is not None:
+            mirror.mission = mission
         try:
             await mission.takeoff()
             await mission.fly_to_starts()
@@ -225,7 +240,26 @@ async def _fly(
         finally:
             flown.truth = truth_summary(backend)
     finally:
+        if mirror is not None:
+            await mirror.stop()
         await backend.close()
+
+
+def _watchable(backend: Backend, scenario: Scenario, options: RunOptions) -> Any:
+    """The run's state on zenoh for `uav-hunt console --attach` watchers (a RunMirror), and
+    where they connect, on stderr; None in-process (no zenoh session: nothing published)."""
+    from mission.console.mirror import RunMirror, publisher_of
+
+    publisher = publisher_of(backend)
+    if publisher is None:
+        return None
+    endpoint = getattr(backend, "zenoh_endpoint", None)
+    if endpoint:
+        print(f"zenoh router {endpoint} (watch: uav-hunt console --attach --arena "
+              f"{scenario.arena.name} --zenoh-connect {endpoint})", file=sys.stderr, flush=True)
+    mirror = RunMirror(backend, publisher, scenario, options.control or scenario.control.mode)
+    mirror.start()
+    return mirror
 
 
 def write_outputs(

@@ -107,6 +107,7 @@ class Launcher:
     python: str = sys.executable
     children: list[Child] = field(default_factory=list)
     zenoh_config: Path | None = None  # the router's zenoh config; role configs sit next to it
+    listen_port: int | None = None  # the router's port on 127.0.0.1 (None: a free one)
 
     def __post_init__(self) -> None:
         self.log_dir.mkdir(parents=True, exist_ok=True)
@@ -126,7 +127,9 @@ class Launcher:
         if config_file is not None:
             self.zenoh_config = config_file
         try:
-            self.router, self.endpoint = host_router(config_file=self.zenoh_config)
+            self.router, self.endpoint = host_router(
+                self.listen_port, config_file=self.zenoh_config
+            )
         except (ZenohConfigError, ZenohUnavailable) as exc:
             raise LaunchError(f"zenoh router: {exc}") from None
         log.info("zenoh router on %s", self.endpoint)
@@ -267,15 +270,21 @@ def launch(
     vehicles: bool = True,
     signing_key: bytes | None = None,
     zenoh_config: Path | None = None,
+    listen_port: int | None = None,
 ) -> Launcher:
     """Start a scenario's router, world and (unless ``vehicles`` is False) vehicles,
     which sign with ``signing_key`` if given. ``zenoh_config``: the router's zenoh config
-    (role configs next to it, see the module doc).
+    (role configs next to it, see the module doc). ``listen_port``: the router's port on
+    127.0.0.1 (``uav-hunt run --zenoh-listen``; a busy one is a LaunchError), else a free one.
 
     Logs go to ``out_dir/logs``; on any failure everything started is stopped again.
     """
     launcher = Launcher(
-        out_dir / "logs", scenario.arena.name, scenario.speed_factor, zenoh_config=zenoh_config
+        out_dir / "logs",
+        scenario.arena.name,
+        scenario.speed_factor,
+        zenoh_config=zenoh_config,
+        listen_port=listen_port,
     )
     try:
         launcher.start_router()

@@ -41,6 +41,7 @@ from gcs.fleet import (
 from gcs.hunt.controller import AttitudeCommand, Command, PositionCommand
 from gcs.hunt.strategy import HunterState, TargetState
 from gcs.picture import Picture
+from gcs.publication import StatePublisher
 from mission.backends.contract import (
     BackendEvent,
     BackendUnsupported,
@@ -164,6 +165,8 @@ class MavlinkBackend:
         self._slow_windows = 0
         self._pending_faults: list[Fault] = []
         self._stop_reason: str | None = None
+        # the GCS's state for watchers (`uav-hunt console --attach`), set by connect()
+        self.state_publisher: StatePublisher | None = None
 
     @classmethod
     async def connect(
@@ -203,8 +206,18 @@ class MavlinkBackend:
             target_id=target_id,
             world_control=(session, arena) if launcher is not None else None,
         )
-        await backend._wait_picture()
+        backend.state_publisher = StatePublisher(session, arena)
+        try:
+            await backend._wait_picture()
+        except BaseException:
+            backend.state_publisher.close()
+            raise
         return backend
+
+    @property
+    def zenoh_endpoint(self) -> str | None:
+        """Where a watcher connects: the router this run hosts (None: not ours)."""
+        return self.launcher.endpoint if self.launcher is not None else None
 
     async def _wait_picture(self) -> None:
         loop = asyncio.get_running_loop()
@@ -536,6 +549,8 @@ class MavlinkBackend:
 
     async def close(self) -> None:
         try:
+            if self.state_publisher is not None:
+                self.state_publisher.close()  # watchers see the ground station gone
             self._events.close()
             self.picture_feed.close()
             if self.truth_feed is not None:
