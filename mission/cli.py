@@ -152,6 +152,15 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--signing-key", metavar="FILE", help=_SIGNING_HELP)
     run.add_argument("--zenoh-config", metavar="FILE", help=_ZENOH_CONFIG_HELP)
     run.add_argument("--zenoh-listen", metavar="ENDPOINT", help=_ZENOH_LISTEN_HELP)
+    run.add_argument("--zenoh-connect", action="append", default=[], metavar="ENDPOINT",
+                     help="another host's zenoh router to link the run's router to, e.g. "
+                          "tcp/10.0.0.5:7447 (repeatable; docs/multihost.md)")
+    run.add_argument("--no-world", action="store_true",
+                     help="with --external: start no world, it runs elsewhere (`uav-hunt world` "
+                          "on another host, reached through --zenoh-connect)")
+    run.add_argument("--listen-host", metavar="ADDR",
+                     help="with --external: listen for vehicle i on udpin://ADDR:14540+i (PX4 "
+                          "SITL's ports on this machine's address ADDR) instead of 127.0.0.1")
     run.add_argument("--no-plots", action="store_true")
     run.add_argument("--json", action="store_true", help="print the report as JSON")
 
@@ -285,6 +294,11 @@ def _run(args) -> int:
         print(f"{PROG}: warning: {warning}", file=sys.stderr)
     if args.connect and mode != "external":
         return _fail("--connect goes with --external")
+    for flag, given in (("--no-world", args.no_world), ("--listen-host", args.listen_host)):
+        if given and mode != "external":
+            return _fail(f"{flag} goes with --external")
+    if args.zenoh_connect and mode == "inprocess":
+        return _fail("--zenoh-connect goes with SITL or --external runs (no zenoh in-process)")
     out = args.out or Path("runs") / scenario.name
     options = RunOptions(
         out_dir=out,
@@ -294,6 +308,9 @@ def _run(args) -> int:
         progress=not args.json,
         external_connections=tuple(args.connect),
         on_abort=args.on_abort,
+        listen_host=args.listen_host,
+        zenoh_connect=tuple(args.zenoh_connect),
+        world=not args.no_world,
         signing_key=_signing_key(args),
         zenoh_config=_zenoh_config(args),
         zenoh_listen_port=_zenoh_listen(args),

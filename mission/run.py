@@ -47,6 +47,12 @@ class RunOptions:
     plots: bool = True
     progress: bool = True
     external_connections: tuple[str, ...] = ()
+    # vehicles on another host: listen for each on udpin://HOST:14540+i (PX4 SITL's ports on
+    # this machine's address HOST) when no external_connections are given
+    listen_host: str | None = None
+    # routers of other hosts the run's router links to (zenoh routes the picture between them)
+    zenoh_connect: tuple[str, ...] = ()
+    world: bool = True  # False: the world runs elsewhere (uav-hunt world on another host)
     on_abort: AbortAction = "hold"  # external vehicles after a fault or Ctrl-C
     # MAVLink 2 signing key (32 bytes): the fleet signs with it, the vehicles started get it.
     signing_key: bytes | None = field(default=None, repr=False)
@@ -140,6 +146,8 @@ async def open_backend(scenario: Scenario, options: RunOptions) -> Backend:
         vehicles=options.mode == "sitl",
         signing_key=options.signing_key,
         zenoh_config=options.zenoh_config,
+        world=options.world,
+        router_connect=options.zenoh_connect,
         listen_port=options.zenoh_listen_port,
     )
     try:
@@ -150,7 +158,8 @@ async def open_backend(scenario: Scenario, options: RunOptions) -> Backend:
                           message_rates=GCS_MESSAGE_RATES, signing_key=options.signing_key)
         else:
             fleet = Fleet(count=scenario.vehicles.count, speed_factor=k, tlog_dir=out / "tlogs",
-                          message_rates=GCS_MESSAGE_RATES, signing_key=options.signing_key)
+                          message_rates=GCS_MESSAGE_RATES, signing_key=options.signing_key,
+                          host=options.listen_host or "127.0.0.1")
         if launcher.router is None:
             raise UserError("the zenoh router did not start")
         try:

@@ -4,10 +4,15 @@
 - ``uav-hunt world SCENARIO [--arena A] [--speed K] [zenoh options]`` publishes the
   scenario's target and obstacles over zenoh, as the launcher's world would, for a
   user flying real PX4 SITL or their own vehicles. Foreground until Ctrl-C.
-- ``uav-hunt vehicles SCENARIO [--speed K] [--bind ADDR] [--signing-key FILE]`` starts
-  the scenario's vehicle processes (homes, parameters) and the zenoh router they
-  share, prints where they are, and stays in the foreground until Ctrl-C, so that
-  ``uav-hunt run SCENARIO --external`` or the console can attach from another terminal.
+- ``uav-hunt vehicles SCENARIO [--speed K] [--bind ADDR] [--gcs-host ADDR]
+  [--zenoh-listen ENDPOINT] [--zenoh-connect ENDPOINT]`` starts the scenario's vehicle
+  processes (homes, parameters) and the zenoh router they share, prints where they are,
+  and stays in the foreground until Ctrl-C, so that ``uav-hunt run SCENARIO --external``
+  or the console can attach from another terminal or another machine: ``--bind`` is the
+  address of the vehicles' MAVLink links, ``--gcs-host`` where they send first (the
+  GCS's machine), ``--zenoh-listen`` the router's endpoint (other hosts' routers and
+  clients reach it there; default tcp/127.0.0.1 on a free port) and ``--zenoh-connect``
+  other routers it links to (docs/multihost.md).
 """
 
 from __future__ import annotations
@@ -56,6 +61,16 @@ def add_vehicles_parser(sub: argparse._SubParsersAction) -> None:
     veh.add_argument("--arena", help="zenoh arena (default: the scenario's)")
     veh.add_argument("--speed", type=_speed, help="simulation speed factor K")
     veh.add_argument("--out", type=Path, help="folder for the processes' logs")
+    veh.add_argument("--bind", default="127.0.0.1", metavar="ADDR",
+                     help="local address of the vehicles' MAVLink links (default 127.0.0.1)")
+    veh.add_argument("--gcs-host", default="127.0.0.1", metavar="ADDR",
+                     help="where the vehicles' links send first: the GCS's address (default "
+                          "127.0.0.1); each link then answers whoever it last heard from")
+    veh.add_argument("--zenoh-listen", action="append", default=[], metavar="ENDPOINT",
+                     help="endpoint of the router hosted here, e.g. tcp/10.0.0.5:7447 "
+                          "(repeatable; default tcp/127.0.0.1 on a free port)")
+    veh.add_argument("--zenoh-connect", action="append", default=[], metavar="ENDPOINT",
+                     help="another host's zenoh router to link this one to (repeatable)")
 
 
 def _scenario(args: argparse.Namespace) -> Scenario:
@@ -97,23 +112,33 @@ def run_vehicles(args: argparse.Namespace) -> int:
     scenario = _scenario(args)
     arena = args.arena or scenario.arena.name
     out = args.out or Path("runs") / f"{scenario.name}-vehicles"
-    launcher = Launcher(out / "logs", arena, scenario.speed_factor)
+    launcher = Launcher(out / "logs", arena, scenario.speed_factor,
+                        router_listen=tuple(args.zenoh_listen),
+                        router_connect=tuple(args.zenoh_connect))
     stop = threading.Event()
     previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         endpoint = launcher.start_router()
         for i, home in enumerate(scenario.vehicles.homes):
-            launcher.start_vehicle(i, home, dict(scenario.vehicles.params))
+            launcher.start_vehicle(i, home, dict(scenario.vehicles.params),
+                                   bind=args.bind, remote_host=args.gcs_host)
         n = scenario.vehicles.count
+        connects = " ".join(f"--connect udpin://{args.gcs_host}:{OFFBOARD_REMOTE_PORT + i}"
+                            for i in range(min(n, 2)))
         print(
             f"{n} vehicles of {scenario.name} (sysid 1..{n}), speed {scenario.speed_factor:g}x, "
             f"arena {arena}\n"
-            f"  MAVLink offboard links: UDP {OFFBOARD_LOCAL_PORT}..{OFFBOARD_LOCAL_PORT + n - 1}"
-            f" -> 127.0.0.1:{OFFBOARD_REMOTE_PORT}..{OFFBOARD_REMOTE_PORT + n - 1}\n"
-            f"  MAVLink GCS links: UDP {GCS_LOCAL_PORT}..{GCS_LOCAL_PORT + n - 1} -> 14550\n"
-            f"  zenoh router: {endpoint}\n"
-            f"  logs: {out / 'logs'}\n"
-            f"attach with: uav-hunt run {args.scenario} --external (Ctrl-C stops the vehicles)",
+            f"  MAVLink offboard links: UDP {args.bind}:{OFFBOARD_LOCAL_PORT}.."
+            f"{OFFBOARD_LOCAL_PORT + n - 1} -> {args.gcs_host}:{OFFBOARD_REMOTE_PORT}.."
+            f"{OFFBOARD_REMOTE_PORT + n - 1}\n"
+            f"  MAVLink GCS links: UDP {args.bind}:{GCS_LOCAL_PORT}..{GCS_LOCAL_PORT + n - 1}"
+            f" -> {args.gcs_host}:14550\n"
+            f"  zenoh router: {endpoint}"
+            + (f", linked to {', '.join(args.zenoh_connect)}" if args.zenoh_connect else "")
+            + f"\n  logs: {out / 'logs'}\n"
+            f"attach with: uav-hunt run {args.scenario} --external (this host), or from the "
+            f"GCS's host: ... --external --zenoh-connect {endpoint} {connects} ... "
+            f"(Ctrl-C stops the vehicles)",
             file=sys.stderr,
         )
         started = time.monotonic()

@@ -288,8 +288,15 @@ def host_router(
     *,
     attempts: int = 5,
     config_file: str | Path | None = None,
+    listen: Sequence[str] = (),
+    connect: Sequence[str] = (),
 ) -> tuple[zenoh.Session, str]:
     """Open a router-mode session listening on PROTO/127.0.0.1:PORT (a free port when None).
+
+    ``listen``: the router's endpoints instead (e.g. ``tcp/10.0.0.5:7447`` for other hosts;
+    the first is the one returned, for children on this host). ``connect``: other routers
+    this one links to (vehicles on one host, GCS on another: each host's router, linked;
+    zenoh routes between them and retries a router that is not up yet).
 
     PROTO is ``tcp``, or the protocol of the first listen endpoint of ``config_file`` (a zenoh
     config for the router: authentication, access control, TLS; its listen endpoints are
@@ -298,6 +305,13 @@ def host_router(
     ZenohConfigError for a bad config file.
     """
     file = Path(config_file) if config_file is not None else None
+    if listen:
+        session = open_session(
+            mode="router", listen=list(listen), connect=list(connect), config_file=file
+        )
+        log.info("zenoh router listening on %s, linked to %s", ", ".join(listen),
+                 ", ".join(connect) or "no other router")
+        return session, listen[0]
     protocol = _listen_protocol(file)
     last: ZenohUnavailable | None = None
     for _ in range(attempts if port is None else 1):
@@ -305,7 +319,7 @@ def host_router(
         endpoint = f"{protocol}/{LOOPBACK}:{chosen}"
         try:
             session = open_session(
-                mode="router", listen=[endpoint], connect=[], config_file=file
+                mode="router", listen=[endpoint], connect=list(connect), config_file=file
             )
         except ZenohUnavailable as exc:  # lost the race for the port: pick another one
             last = exc

@@ -106,6 +106,10 @@ class Launcher:
     speed: float
     python: str = sys.executable
     children: list[Child] = field(default_factory=list)
+    # the router's own endpoints instead of 127.0.0.1 (other hosts reach it there) and the
+    # routers of other hosts it links to (uav-hunt vehicles --zenoh-listen/--zenoh-connect)
+    router_listen: tuple[str, ...] = ()
+    router_connect: tuple[str, ...] = ()
     zenoh_config: Path | None = None  # the router's zenoh config; role configs sit next to it
     listen_port: int | None = None  # the router's port on 127.0.0.1 (None: a free one)
 
@@ -128,7 +132,8 @@ class Launcher:
             self.zenoh_config = config_file
         try:
             self.router, self.endpoint = host_router(
-                self.listen_port, config_file=self.zenoh_config
+                self.listen_port, config_file=self.zenoh_config,
+                listen=self.router_listen, connect=self.router_connect,
             )
         except (ZenohConfigError, ZenohUnavailable) as exc:
             raise LaunchError(f"zenoh router: {exc}") from None
@@ -203,7 +208,11 @@ class Launcher:
         home: tuple[float, float],
         params: dict[str, float] | None = None,
         signing_key: bytes | None = None,
+        bind: str | None = None,
+        remote_host: str | None = None,
     ) -> Child:
+        """A vehicle process; ``bind``: the address of its links (default 127.0.0.1),
+        ``remote_host``: where they send first (the GCS's host; default 127.0.0.1)."""
         args = [
             "-m",
             "vehicle_emulator",
@@ -222,6 +231,10 @@ class Launcher:
             args += ["--param", f"{name}={value}"]
         if signing_key is not None:
             args += ["--signing-key", str(self._key_file(signing_key))]
+        if bind is not None:
+            args += ["--bind", bind]
+        if remote_host is not None:
+            args += ["--remote-host", remote_host]
         return self._spawn(f"vehicle{instance}", args, instance)
 
     # ---- watching -------------------------------------------------------------------------
@@ -270,12 +283,17 @@ def launch(
     vehicles: bool = True,
     signing_key: bytes | None = None,
     zenoh_config: Path | None = None,
+    world: bool = True,
+    router_connect: Sequence[str] = (),
     listen_port: int | None = None,
 ) -> Launcher:
     """Start a scenario's router, world and (unless ``vehicles`` is False) vehicles,
     which sign with ``signing_key`` if given. ``zenoh_config``: the router's zenoh config
     (role configs next to it, see the module doc). ``listen_port``: the router's port on
     127.0.0.1 (``uav-hunt run --zenoh-listen``; a busy one is a LaunchError), else a free one.
+
+    ``world`` False: start no world (it runs elsewhere); ``router_connect``: routers of other
+    hosts the router links to.
 
     Logs go to ``out_dir/logs``; on any failure everything started is stopped again.
     """
@@ -287,8 +305,10 @@ def launch(
         listen_port=listen_port,
     )
     try:
+        launcher.router_connect = tuple(router_connect)
         launcher.start_router()
-        launcher.start_world(world_dict(scenario))
+        if world:
+            launcher.start_world(world_dict(scenario))
         if vehicles:
             for i, home in enumerate(scenario.vehicles.homes):
                 launcher.start_vehicle(
