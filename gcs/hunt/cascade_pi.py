@@ -6,10 +6,24 @@ Per axis, with ``x = p - p_ref`` (position error) and ``v = v - v_ref``:
     a = a_ff - Kpv e - Kiv integral(e)  (eq. 15, an acceleration in ENU)
 
 which expands to eq. 16. For a double integrator the closed loop is
-``s^3 + Kpv s^2 + (Kpx Kpv + Kiv) s + Kpx Kiv``: the defaults Kpx = 1.0 1/s,
-Kpv = 2.0 1/s, Kiv = 0.4 1/s^2 give the PD part ``s^2 + 2 s + 2`` (omega_n
-1.41 rad/s, damping 0.71) plus a slow integral pole; stable by Routh (2 * 2.4 >
-0.4). That suits a 1 kg quad with hover thrust 0.5 tracking 5 m/s^2 plans.
+``s^3 + Kpv s^2 + (Kpx Kpv + Kiv) s + Kpx Kiv`` (stable by Routh: Kpv (Kpx Kpv +
+Kiv) > Kpx Kiv).
+
+Gains (tuned on the emulated PX4 quad, vehicle_emulator.VehicleModel: SIH 1 kg,
+linear drag 1 N s/m, PX4 attitude P MC_ROLL_P 4 and rate loops): an attitude
+set-point becomes acceleration with an effective lag of 0.24 s (area above the
+step response; bandwidth ~4 rad/s), which bounds the outer loops. The attitude
+feed-forward adds drag at the *reference* velocity, so the vehicle's own drag
+acts on the velocity error: the velocity loop's crossover is Kpv + 1 = 2.5 rad/s,
+phase margin ~60 deg against the 0.24 s lag. Kpx = 0.6 1/s keeps the position
+loop a factor 4 below it (PD part ``s^2 + 2.5 s + 0.9``: overdamped, no
+overshoot from the feedback); Kiv = 0.1 1/s^2 only trims what the model misses
+(hover thrust, a few %). A grid over Kpx 0.4-2, Kpv 1-4, Kiv 0-0.4 on a
+single-vehicle harness (6 m at 5 m/s^2 and three 3-D moves) picked these: the old
+1.0 / 2.0 / 0.4 overshot each vertex by 0.3-0.4 m and flew 12 % long; these 0.03 m
+and 1.4 %. Step of 2 m on the vehicle model: 1.7 % overshoot, within 0.1 m after
+5.7 s (tests/gcs/hunt/test_cascade_pi.py). The trajectory's acceleration is the
+feed-forward; HuntController delays the reference by the attitude lag.
 
 Limits (in acceleration space, so anti-windup sees them): the thrust vector
 ``f = a + g e_z`` keeps its vertical part in the range allowed by
@@ -48,9 +62,9 @@ from protocol.frames import (
 class PIGains:
     """Cascade PI gains (same on every axis): Kpx 1/s, Kpv 1/s, Kiv 1/s^2."""
 
-    kpx: float = 1.0
-    kpv: float = 2.0
-    kiv: float = 0.4
+    kpx: float = 0.6
+    kpv: float = 1.5
+    kiv: float = 0.1
 
 
 DEFAULT_GAINS = PIGains()
@@ -58,12 +72,12 @@ DEFAULT_GAINS = PIGains()
 
 @dataclass(frozen=True)
 class ThrustLimits:
-    """Vehicle limits for the thrust-vector mapping (1 kg quad, hover thrust 0.5)."""
+    """Vehicle limits for the thrust-vector mapping (the emulated 1 kg quad: PX4 defaults)."""
 
-    hover_thrust: float = 0.5  # normalised collective that balances gravity
-    thr_min: float = 0.1
-    thr_max: float = 0.9
-    tilt_max: float = float(np.deg2rad(35.0))  # rad, from vertical
+    hover_thrust: float = 0.49  # SIH: m g / (4 T_max) = 9.81 / 20
+    thr_min: float = 0.12  # MPC_THR_MIN
+    thr_max: float = 0.9  # below 1: the mixer keeps roll/pitch authority
+    tilt_max: float = float(np.deg2rad(45.0))  # rad from vertical, MPC_TILTMAX_AIR
     i_max_accel: float = 2.0  # m/s^2, authority of the integral term per axis
     gravity: float = STANDARD_GRAVITY
 

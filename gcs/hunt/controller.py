@@ -22,6 +22,7 @@ its vertex and creeps in on the position loop alone (~1 s per e-fold).
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -73,9 +74,21 @@ class VehicleFeedForward:
     ``vel_d_xy`` / ``vel_d_z``: PX4's velocity D gains on the measured acceleration
     (MPC_XY_VEL_D_ACC, MPC_Z_VEL_D_ACC); ``min_lift_frac``: the smallest ``(g + a_z) / g``
     the tilt correction divides by (a hard descent would otherwise blow it up).
+
+    Attitude control: ``attitude_drag_per_mass`` is the drag the GCS's own thrust vector
+    must add (SIH_KDV / SIH_MASS exactly: no PX4 velocity loop in between);
+    ``attitude_lag_s`` is how long the vehicle takes from an attitude set-point to the
+    acceleration it asks for: PX4's attitude P (MC_ROLL_P 4, a 0.25 s time constant) with
+    the rate loop and motors, 0.24 s measured on the vehicle model (area above the
+    normalised step response), plus the 50 Hz hold and one tick of transport; 0.3 s flies
+    the hunts best. The controller compares the vehicle against the reference delayed by
+    this lag less the lead the strategy already samples the acceleration at (see
+    :class:`HuntController`).
     """
 
     drag_per_mass: float = 0.8
+    attitude_drag_per_mass: float = 1.0
+    attitude_lag_s: float = 0.3
     vel_d_xy: float = 0.2
     vel_d_z: float = 0.0
     min_lift_frac: float = 0.3
@@ -101,8 +114,14 @@ class VehicleFeedForward:
 
     def attitude(self, accel: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         """The acceleration feed-forward for the GCS's cascade PI (it maps the thrust vector
-        itself): the trajectory's plus what drag takes."""
-        return np.asarray(accel, dtype=float) + self.drag_per_mass * np.asarray(velocity, float)
+        itself): the trajectory's plus what drag takes at the reference velocity.
+
+        Drag on the *reference* velocity, not the measured one: the vehicle's own drag then
+        acts on the velocity error, a velocity damping of 1/s on top of Kpv (cancelling the
+        measured drag instead flew 7 % long on the single-vehicle harness, 1.4 % this way).
+        """
+        v = np.asarray(velocity, dtype=float)
+        return np.asarray(accel, dtype=float) + self.attitude_drag_per_mass * v
 
 
 DEFAULT_FEEDFORWARD = VehicleFeedForward()
@@ -115,7 +134,17 @@ def hunt_obstacles(obstacles: Sequence[ObstaclePayload]) -> tuple[Obstacle, ...]
 
 class HuntController:
     """One GCS control tick: the strategy's setpoints, as position commands or (attitude
-    control) through the cascade PI into attitude + thrust, for the linked hunters."""
+    control) through the cascade PI into attitude + thrust, for the linked hunters.
+
+    Attitude control with a feed-forward strategy: the acceleration feed-forward comes out
+    of the vehicle ``attitude_lag_s`` later, so the vehicle flies the reference that late;
+    the cascade PI compares it against the position and velocity set-points of
+    ``reference_delay_s`` ago (default: the lag less the strategy's own
+    ``feedforward_lead_s``, 0.3 - 0.1 = 0.2 s; horizontal axes only, the tilt is what
+    lags) rather than fight the feed-forward. Without
+    the delay the PI pushes the lagging vehicle ahead and it overshoots each vertex by
+    ~0.35 m (single-vehicle harness, 6 m at 5 m/s^2); with it by 0.03 m.
+    """
 
     def __init__(
         self,
@@ -123,6 +152,9 @@ class HuntController:
         control: ControlMode = "position",
         gains: PIGains = DEFAULT_GAINS,
         limits: ThrustLimits = DEFAULT_LIMITS,
+        reference_delay_s: float | None = None,
+        yaw_rate_max: float = 0.5,
+        start_yaw_enu: float = float(np.pi / 2),
     ) -> None:
         if control not in ("position", "attitude"):
             raise ValueError(f"control must be position or attitude, got {control!r}")
@@ -135,14 +167,56 @@ class HuntController:
         self.feedforward: VehicleFeedForward | None = (
             ff if isinstance(ff, VehicleFeedForward) else None
         )
+        if reference_delay_s is None:
+            lead = float(getattr(getattr(strategy, "config", None), "feedforward_lead_s", 0.0))
+            lag = self.feedforward.attitude_lag_s if self.feedforward is not None else 0.0
+            reference_delay_s = max(lag - lead, 0.0)
+        if not reference_delay_s >= 0.0:
+            raise ValueError(f"reference_delay_s must be >= 0, got {reference_delay_s!r}")
+        self.reference_delay_s = float(reference_delay_s)
+        if not yaw_rate_max >= 0.0:
+            raise ValueError(f"yaw_rate_max must be >= 0, got {yaw_rate_max!r}")
+        self.yaw_rate_max = float(yaw_rate_max)
+        self.start_yaw_enu = float(start_yaw_enu)
+        self._yaw: dict[int, float] = {}  # attitude mode: the heading last commanded (ENU)
+        # per hunter: (t, position set-point, velocity set-point), oldest first
+        self._refs: dict[int, deque[tuple[float, np.ndarray, np.ndarray]]] = {}
+
+    def _delayed(self, t: float, sp: Setpoint) -> tuple[np.ndarray, np.ndarray]:
+        """The position and velocity set-points of ``reference_delay_s`` before ``t`` (x, y)."""
+        pos, vel = np.asarray(sp.position, float), np.asarray(sp.velocity, float)
+        if self.reference_delay_s <= 0.0:
+            return pos, vel
+        hist = self._refs.setdefault(sp.sysid, deque())
+        hist.append((t, pos, vel))
+        cut = t - self.reference_delay_s + 1e-9
+        while len(hist) > 1 and hist[1][0] <= cut:
+            hist.popleft()
+        _, p_old, v_old = hist[0]
+        # horizontal only: the vertical acceleration is collective thrust (motor lag 0.05 s),
+        # which the strategy's lead already covers
+        return np.concatenate([p_old[:2], pos[2:]]), np.concatenate([v_old[:2], vel[2:]])
 
     def _integral(self, sysid: int) -> np.ndarray:
         pi = self._pi.get(sysid)
         return np.zeros(3) if pi is None else np.asarray(pi.integral, dtype=float).reshape(3)
 
+    def _slew_yaw(self, sysid: int, wanted: float | None, dt: float) -> float:
+        """Attitude mode: the commanded heading turns towards ``wanted`` (None: keep) at
+        ``yaw_rate_max``, from ``start_yaw_enu`` (the heading the vehicles take off with)."""
+        yaw = self._yaw.get(sysid, self.start_yaw_enu)
+        if wanted is not None:
+            err = (wanted - yaw + np.pi) % (2.0 * np.pi) - np.pi
+            step = self.yaw_rate_max * dt
+            yaw += float(np.clip(err, -step, step))
+        self._yaw[sysid] = yaw
+        return yaw
+
     def reset(self) -> None:
         self.strategy.reset()
         self._pi.clear()
+        self._refs.clear()
+        self._yaw.clear()
 
     def tick(
         self,
@@ -161,6 +235,7 @@ class HuntController:
         for sp in setpoints:
             if linked is not None and not linked.get(sp.sysid, True):
                 self._pi.pop(sp.sysid, None)  # restart the integrator when it comes back
+                self._refs.pop(sp.sysid, None)
                 continue
             if self.control == "position":
                 acc = sp.acceleration
@@ -176,14 +251,17 @@ class HuntController:
             acc_ff = np.array([sp.acceleration for sp in live])
             if self.feedforward is not None:
                 acc_ff = self.feedforward.attitude(acc_ff, np.array([sp.velocity for sp in live]))
+                refs = [self._delayed(t, sp) for sp in live]
+            else:
+                refs = [(sp.position, sp.velocity) for sp in live]
             att, state = position_control(
                 state,
                 np.array([h.position for h in hs]),
                 np.array([h.velocity for h in hs]),
-                np.array([sp.position for sp in live]),
-                np.array([sp.velocity for sp in live]),
+                np.array([r[0] for r in refs]),
+                np.array([r[1] for r in refs]),
                 acc_ff,
-                np.array([sp.yaw if sp.yaw is not None else 0.0 for sp in live]),
+                np.array([self._slew_yaw(sp.sysid, sp.yaw, dt) for sp in live]),
                 dt,
                 self.gains,
                 self.limits,

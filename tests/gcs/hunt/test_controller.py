@@ -98,9 +98,9 @@ def test_attitude_mode_tilts_towards_a_setpoint_to_the_east():
         ]
     )
     thrust_ned = r @ np.array([0.0, 0.0, -1.0])
-    assert thrust_ned[1] > 0.1  # east component
+    assert thrust_ned[1] > 0.05  # east component
     assert abs(thrust_ned[0]) < 1e-9  # no north component
-    # Kpx * Kpv * 1 m = 2 m/s^2 east against g: tan(tilt) = 2 / g.
+    # Kpx * Kpv * 1 m = 0.9 m/s^2 east against g: tan(tilt) = 0.9 / g.
     tilt = np.arctan2(np.hypot(thrust_ned[0], thrust_ned[1]), -thrust_ned[2])
     gains = ctl.gains
     assert tilt == pytest.approx(np.arctan2(gains.kpx * gains.kpv * 1.0, GRAVITY), abs=2e-3)
