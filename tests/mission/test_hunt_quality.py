@@ -51,3 +51,27 @@ def test_static_figures_end_on_the_vertices(tmp_path, scenario, length_ratio, ca
     assert r["captured"] and r["collisions"] == 0
     assert r["total_path_length_m"] <= length_ratio * r["lower_bound_m"]
     assert r["capture_time_s"] <= capture_ratio * r["capture_time_bound_s"]
+
+
+@pytest.mark.parametrize(
+    ("scenario", "length_ratio"),
+    [
+        # attitude control (the GCS's cascade PI at 50 Hz), seed 1, measured:
+        # fig4 1.024 / 3.06 s of 2.87 s; fig5 1.028 / 3.56 of 3.31; fig6 1.045 / 4.02 of 3.31;
+        # fig7 1.030 / 4.02 of 3.88. Before the tuning (gains 1/2/0.4, tilt 35 deg, no
+        # reference delay, yaw jumps): 1.016 / 1.053 / 1.068 / 1.055.
+        ("fig4", 1.035),
+        ("fig5", 1.04),
+        ("fig6", 1.05),
+        ("fig7", 1.04),
+    ],
+)
+def test_attitude_control_near_the_bound(tmp_path, scenario, length_ratio):
+    r = execute_spec(
+        RunSpec(scenario, "pso", 1, tmp_path / scenario, control="attitude", plots=False)
+    )
+    hold = 1.0  # the capture bound includes the 1 s hold
+    assert r["captured"] and r["collisions"] == 0
+    assert r["total_path_length_m"] <= length_ratio * r["lower_bound_m"]
+    # flight time within 1.5 x the time-optimal one (measured 1.05-1.31 x)
+    assert r["capture_time_s"] - hold <= 1.5 * (r["capture_time_bound_s"] - hold)
