@@ -14,7 +14,6 @@ freezes the screen.
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import math
 import time
 from collections import deque
@@ -40,12 +39,12 @@ from mission.console.commands import (
     VehicleAction,
     parse,
 )
-from mission.console.mirror import mirror_line
-from mission.console.session import ConsoleSession, GcsDown, GcsThread
+from mission.console.session import ConsoleSession, GcsDown, GcsHost, open_gcs
 from mission.console.state import ConsoleView
 from mission.console.widgets import FleetTable, HuntPanel, MapView, hunt_text
 from mission.run import RunOptions
 from mission.scenario import Scenario
+from mission.strategies import AVAILABLE as STRATEGIES
 
 POLL_HZ = 20.0  # how often the UI looks for a new view (the GCS publishes at 10 Hz)
 REDRAW_HZ = 5.0  # the detail view's redraws (the main screen redraws on every new view)
@@ -166,7 +165,7 @@ class DetailScreen(Screen):
         if not text.lower().startswith("param"):
             text = "param " + text
         try:
-            action = parse(text, app.session.sysids)
+            action = parse(text, app.scenario.sysids)
         except ParseError as e:
             log.write(Text(str(e), style="red"))
             return
@@ -175,7 +174,7 @@ class DetailScreen(Screen):
             return
         action = ParamAction(action.name, action.value, self.sysid)
         try:
-            value = await app.gcs.call(app.session.param(action, self.sysid))
+            value = await app.gcs.call("param", action, self.sysid)
         except GcsDown as e:
             log.write(Text(str(e), style="red"))
             return
@@ -250,7 +249,11 @@ class ConsoleApp(App):
         idle_clock: bool = True,
         idle_speed: float | None = None,
         backend=None,
+        gcs: GcsHost | None = None,
     ) -> None:
+        """``backend``: fly this one instead of opening the scenario's. ``gcs``: show (and
+        command) a ground station that is already running, whose owner stops it (the
+        benchmark); by default the console starts its own and stops it when it ends."""
         super().__init__()
         self.scenario = scenario
         self.options = options
@@ -258,8 +261,12 @@ class ConsoleApp(App):
         self.idle_clock = idle_clock
         self.idle_speed = idle_speed
         self._given_backend = backend
-        self.session = ConsoleSession(scenario, options, self._say)
-        self.gcs = GcsThread(self.session)  # the session's lines go to its queue from now on
+        self._owns_gcs = gcs is None
+        if gcs is None:
+            gcs = open_gcs(scenario, options, backend)
+        self.gcs: GcsHost = gcs
+        # the session itself when it runs in this process (a thread; tests look into it)
+        self.session: ConsoleSession | None = getattr(gcs, "session", None)
         self.last_view: ConsoleView | None = None
         self.ready = asyncio.Event()
         self.redraw_times: deque[float] = deque(maxlen=200)
@@ -296,7 +303,8 @@ class ConsoleApp(App):
             loop.call_soon_threadsafe(self._gcs_stopped, error)
 
         self.gcs.on_stop = stopped
-        self.gcs.start()
+        if not self.gcs.running:
+            self.gcs.start()
         self.open_backend()
 
     @work(exclusive=True, group="open")
@@ -304,9 +312,9 @@ class ConsoleApp(App):
         self._say(f"opening {self.scenario.name}: {self.scenario.vehicles.count} vehicles, "
                   f"{self.options.mode}; nothing flies until you say so (`start`)", "bold")
         try:
-            await self.gcs.call(self.session.open(
-                self._given_backend, pace=self.pace, idle_speed=self.idle_speed,
-                idle_clock=self.idle_clock))
+            if not self.gcs.status.opened:
+                await self.gcs.call("open", self._given_backend, pace=self.pace,
+                                    idle_speed=self.idle_speed, idle_clock=self.idle_clock)
         except Exception as e:  # could not start: say so and leave
             self.show_lines()
             self._say(f"could not open the backend: {e}", "red")
@@ -321,17 +329,21 @@ class ConsoleApp(App):
 
     # ---- redraw ---------------------------------------------------------------------------
     def _say(self, text: str, style: str = "") -> None:
-        # `console --attach` watchers get every event-log line (thread-safe; the one call
-        # site of the app: whoever says a line, from whichever thread, goes through here)
-        mirror_line(self.session.backend, text, style)
+        # a line of the console's own: `console --attach` watchers get it through the GCS
+        # (the session's lines are mirrored where they are said, see show_lines)
+        self.gcs.mirror(text, style)
+        self._write_log(text, style)
+
+    def _write_log(self, text: str, style: str = "") -> None:
         log = getattr(self, "event_log", None)
         if log is not None:
             log.write(Text(text, style=style))
 
     def show_lines(self) -> None:
-        """The lines the GCS said since the last look, into the event log."""
+        """The lines the GCS said since the last look, into the event log (the GCS has
+        mirrored them to watchers already)."""
         for text, style in self.gcs.take_lines():
-            self._say(text, style)
+            self._write_log(text, style)
 
     def refresh_view(self) -> None:
         """Show the GCS's latest view, if it published a new one (cheap when it did not)."""
@@ -401,9 +413,8 @@ class ConsoleApp(App):
     async def run_command(self, text: str) -> None:
         """Parse and run one command line; a typo is a one-line message, never a traceback."""
         await self.ready.wait()
-        s = self.session
         try:
-            action = parse(text, s.sysids, s.strategies)
+            action = parse(text, self.scenario.sysids, STRATEGIES)
         except ParseError as e:
             self.message(str(e))
             return
@@ -426,7 +437,7 @@ class ConsoleApp(App):
                 self._say("kill: cancelled", "")
                 return
         try:
-            await self.gcs.call(s.run(action, self.selected))
+            await self.gcs.call("run", action, self.selected)
         except GcsDown as e:
             self.message(str(e))
         except Exception as e:  # never a traceback for the operator
@@ -435,14 +446,9 @@ class ConsoleApp(App):
             self.show_lines()
 
     async def _quit(self) -> None:
-        s = self.session
-
-        async def in_air() -> bool:  # asked on the GCS loop, where the backend lives
-            return s.any_in_air()
-
         land = False
-        try:
-            airborne = await self.gcs.call(in_air())
+        try:  # asked on the GCS's loop, where the backend lives
+            airborne = await self.gcs.call("any_in_air")
         except GcsDown:
             airborne = False
         if airborne:
@@ -453,15 +459,15 @@ class ConsoleApp(App):
             land = choice == "land"
         self._quitting = True
         try:
-            self.report = await self.gcs.call(s.shutdown(land=land))
+            self.report = await self.gcs.call("shutdown", land=land)
         except Exception as e:
             self._say(f"quit: {type(e).__name__}: {e}", "red")
         self.show_lines()
         self.exit(return_code=0)
 
     def _gcs_stopped(self, error: BaseException | None) -> None:
-        """The GCS thread has ended (on the UI's loop). A crash is shown and the console
-        quits; its backend is closed already (the thread closes it before it ends)."""
+        """The GCS has ended (on the UI's loop). A crash is shown and the console quits;
+        its backend is closed already (the GCS closes it before it ends)."""
         if not self.is_running or (error is None and self._quitting):
             return
         self.show_lines()
@@ -471,15 +477,15 @@ class ConsoleApp(App):
             self.exit(return_code=3, message=f"uav-hunt console: the ground station {why}")
 
     async def on_unmount(self) -> None:
-        if self.gcs.running and not self.session.closed:
-            with contextlib.suppress(Exception):
-                await self.gcs.call(self.session.shutdown(land=False))
-        await asyncio.to_thread(self.gcs.stop)
+        if not self._owns_gcs:  # its owner stops it
+            self.gcs.on_stop = None
+            return
+        await self.gcs.aclose()  # closes the backend (no landing) if the operator did not
 
 
 def run_console(scenario: Scenario, options: RunOptions) -> int:
     """Run the console until the operator quits; the exit code. However it ends (quit,
-    Ctrl-C, a crash), the ground station's thread is stopped and its processes with it."""
+    Ctrl-C, a crash), the ground station is stopped and its processes with it."""
     app = ConsoleApp(scenario, options)
     try:
         app.run()

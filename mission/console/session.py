@@ -15,12 +15,23 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import ctypes
+import inspect
 import logging
 import math
+import multiprocessing
+import os
+import pickle
+import signal
+import socket
+import struct
+import tempfile
 import threading
 from collections import deque
 from collections.abc import Callable, Coroutine, Mapping
 from concurrent.futures import Future
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, TypeVar
 
 from gcs.hunt.controller import Command, ControlMode
@@ -37,7 +48,7 @@ from mission.console.commands import (
     help_lines,
     resolve,
 )
-from mission.console.mirror import mirror_view
+from mission.console.mirror import mirror_line, mirror_view
 from mission.console.state import ConsoleView, Tracker, build_view
 from mission.errors import MissionError
 from mission.hunt import OFFBOARD_WARMUP_S, HuntMission
@@ -57,6 +68,35 @@ SHUTDOWN_TIMEOUT_S = LAND_TIMEOUT_S + 30.0  # wall s a stop waits for the backen
 
 Say = Callable[[str, str], None]  # (text, style)
 T = TypeVar("T")
+
+
+@dataclass(frozen=True)
+class SessionStatus:
+    """The session as the console needs to know it, published with every view."""
+
+    opened: bool  # the backend is open
+    closed: bool  # ... and closed again (the console is done)
+    phase: str
+    busy: bool  # a mission flies
+    pids: tuple[int, ...] = ()  # the processes the backend started (SITL)
+
+
+SESSION_CALLS = frozenset({"open", "run", "param", "shutdown", "any_in_air"})
+Call = str | Callable[..., Any]  # a ConsoleSession method's name, or fn(session, *args)
+
+
+async def invoke(session: ConsoleSession, fn: Call, args: tuple, kwargs: dict) -> Any:
+    """Carry out one call of the console on the GCS's loop: ``session.<fn>(*args)`` for a
+    name in SESSION_CALLS, else ``fn(session, *args)`` (the benchmark's probes)."""
+    if isinstance(fn, str):
+        if fn not in SESSION_CALLS:
+            raise ValueError(f"not a session call: {fn!r}")
+        result = getattr(session, fn)(*args, **kwargs)
+    else:
+        result = fn(session, *args, **kwargs)
+    if inspect.isawaitable(result):
+        result = await result
+    return result
 
 
 class OperatorBackend:
@@ -142,6 +182,12 @@ class ConsoleSession:
             w0 = loop.time()
             await self.backend.advance(IDLE_TICK_S)
             await asyncio.sleep(max(IDLE_TICK_S / speed - (loop.time() - w0), 0.0))
+
+    def status(self) -> SessionStatus:
+        launcher = getattr(self.backend.inner if self.backend else None, "launcher", None)
+        pids = tuple(c.proc.pid for c in getattr(launcher, "children", ()))
+        return SessionStatus(opened=self.backend is not None, closed=self.closed,
+                             phase=self.phase, busy=self.busy, pids=pids)
 
     def check_alive(self) -> None:
         """Raise what killed the idle clock, if it died (a fault of the GCS, not a refusal)."""
@@ -480,6 +526,7 @@ class GcsThread:
         self.period = period
         self.view: ConsoleView | None = None
         self.seq = 0  # published views so far
+        self.publishing = True  # False: no views (the benchmark's console-less windows)
         self.error: BaseException | None = None
         self.on_stop: Callable[[BaseException | None], None] | None = None
         self.loop = asyncio.new_event_loop()
@@ -502,14 +549,23 @@ class GcsThread:
         return self._started.is_set() and not self._done.is_set()
 
     def say(self, text: str, style: str = "") -> None:
-        """A line for the event log (any thread)."""
+        """A line of the session's for the event log (any thread)."""
+        self.mirror(text, style)
         self._lines.append((text, style))
+
+    def mirror(self, text: str, style: str = "") -> None:
+        """A line for `console --attach` watchers (any thread; StatePublisher is safe)."""
+        mirror_line(self.session.backend, text, style)
 
     def take_lines(self) -> list[tuple[str, str]]:
         out = []
         while self._lines:
             out.append(self._lines.popleft())
         return out
+
+    @property
+    def status(self) -> SessionStatus:
+        return self.session.status()
 
     def submit(self, coro: Coroutine[Any, Any, T]) -> Future[T]:
         """Run ``coro`` on the GCS loop; its concurrent future (failed with GcsDown if the
@@ -523,9 +579,13 @@ class GcsThread:
         fut.add_done_callback(self._pending.discard)
         return fut
 
-    async def call(self, coro: Coroutine[Any, Any, T]) -> T:
-        """``coro`` run on the GCS loop, awaited on the caller's loop."""
-        return await asyncio.wrap_future(self.submit(coro))
+    async def call(self, fn: Call, *args: Any, **kwargs: Any) -> Any:
+        """:func:`invoke` ``fn`` on the GCS loop, awaited on the caller's loop."""
+        return await asyncio.wrap_future(self.submit(invoke(self.session, fn, args, kwargs)))
+
+    async def aclose(self) -> None:
+        """Close the backend (no landing) and end the thread, from the caller's loop."""
+        await asyncio.to_thread(self.stop)
 
     def stop(self, timeout: float = SHUTDOWN_TIMEOUT_S) -> None:
         """Close the backend if it is open (no landing), stop the loop and join the thread
@@ -606,8 +666,316 @@ class GcsThread:
         while True:
             if s.backend is not None and not s.closed:
                 s.check_alive()
+            if self.publishing and s.backend is not None and not s.closed:
                 for text, style in s.events():
                     self.say(text, style)
                 self.view = s.view()
                 self.seq += 1
             await asyncio.sleep(self.period)
+
+
+# ---- the ground station in a process of its own -----------------------------------------------
+# The console's default for vehicles over MAVLink: a GCS thread shares the GIL with
+# textual's, and on a loaded machine every handover of the GIL waits for the other thread
+# to be scheduled (bench_console: 20 vehicles, setpoint p99 6.6 x the console-less run).
+# Messages are pickled tuples, length-prefixed, over a socketpair; both ends are asyncio
+# streams, so neither side ever blocks on the other.
+#   GCS -> console: ("view", seq, view, status) ("lines", [...]) ("reply", id, ok, value)
+#                   ("bye", error text or None)
+#   console -> GCS: ("call", id, fn, args, kwargs) ("ack", seq) ("publishing", bool) ("stop",)
+# A view is sent only once the previous one was acknowledged: a slow console gets fewer
+# views, never a backlog. EOF on the socket (the console is gone, however) is a stop.
+
+_HEADER = struct.Struct("!I")
+
+
+def _send(writer: asyncio.StreamWriter, msg: tuple) -> None:
+    data = pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL)
+    writer.write(_HEADER.pack(len(data)) + data)
+
+
+async def _receive(reader: asyncio.StreamReader) -> tuple | None:
+    try:
+        (n,) = _HEADER.unpack(await reader.readexactly(_HEADER.size))
+        return pickle.loads(await reader.readexactly(n))
+    except (asyncio.IncompleteReadError, ConnectionError):
+        return None
+
+
+def _portable(e: BaseException) -> BaseException:
+    """``e``, or a RuntimeError saying what it was when it cannot cross a pickle."""
+    try:
+        pickle.loads(pickle.dumps(e))
+        return e
+    except Exception:
+        return RuntimeError(f"{type(e).__name__}: {e}")
+
+
+def _process_main(sock: socket.socket, scenario: Scenario, options: RunOptions,
+                  period: float) -> None:
+    """The GCS process: a ConsoleSession serving the console over ``sock``."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the console's to handle
+    with contextlib.suppress(Exception):  # and the GCS goes when the console goes
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    # the terminal is textual's: what the GCS prints goes to a file
+    logfile = Path(tempfile.gettempdir()) / f"uav-hunt-console-gcs-{os.getpid()}.log"
+    out = os.open(logfile, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    os.dup2(out, 1)
+    os.dup2(out, 2)
+    logging.basicConfig(level=logging.WARNING)
+    code = asyncio.run(_process_serve(sock, scenario, options, period))
+    with contextlib.suppress(OSError):
+        if code == 0:
+            logfile.unlink()  # nothing went wrong: nothing to keep
+    os._exit(code)  # no atexit of the console's (it shares nothing we must flush)
+
+
+async def _process_serve(sock: socket.socket, scenario: Scenario, options: RunOptions,
+                         period: float) -> int:
+    reader, writer = await asyncio.open_connection(sock=sock)
+    lines: list[tuple[str, str]] = []
+
+    def say(text: str, style: str = "") -> None:
+        mirror_line(session.backend, text, style)  # `console --attach` watchers
+        lines.append((text, style))
+
+    session = ConsoleSession(scenario, options, say)
+    state = {"publishing": True, "acked": 0, "seq": 0}
+    calls: set[asyncio.Task] = set()
+
+    def flush() -> None:
+        if lines:
+            _send(writer, ("lines", lines[:]))
+            lines.clear()
+
+    async def serve_call(cid: int, fn: Call, args: tuple, kwargs: dict) -> None:
+        try:
+            value, ok = await invoke(session, fn, args, kwargs), True
+        except Exception as e:
+            value, ok = _portable(e), False
+        flush()
+        _send(writer, ("reply", cid, ok, value))
+
+    async def publish() -> None:
+        while True:
+            if session.backend is not None and not session.closed:
+                session.check_alive()
+                if state["publishing"]:
+                    for text, style in session.events():
+                        lines.append((text, style))
+                    if state["acked"] == state["seq"]:
+                        state["seq"] += 1
+                        flush()
+                        _send(writer, ("view", state["seq"], session.view(), session.status()))
+            flush()
+            await asyncio.sleep(period)
+
+    async def requests() -> None:
+        while (msg := await _receive(reader)) is not None:
+            if msg[0] == "call":
+                t = asyncio.create_task(serve_call(*msg[1:]))
+                calls.add(t)
+                t.add_done_callback(calls.discard)
+            elif msg[0] == "ack":
+                state["acked"] = msg[1]
+            elif msg[0] == "publishing":
+                state["publishing"] = msg[1]
+            elif msg[0] == "say":  # a line the console said: for the watchers
+                mirror_line(session.backend, msg[1], msg[2])
+            elif msg[0] == "stop":
+                return
+
+    error: str | None = None
+    publisher = asyncio.create_task(publish())
+    listener = asyncio.create_task(requests())
+    try:
+        await asyncio.wait({publisher, listener}, return_when=asyncio.FIRST_COMPLETED)
+        if publisher.done():
+            publisher.result()
+    except Exception as e:
+        log.exception("the console's GCS crashed")
+        error = f"{type(e).__name__}: {e}"
+        lines.append((f"the ground station crashed: {error}", "bold red"))
+    finally:
+        publisher.cancel()
+        for t in calls:
+            t.cancel()
+        if not session.closed and session.backend is not None:
+            try:  # the processes go with the console, airborne vehicles are left holding
+                await asyncio.wait_for(session.shutdown(land=False), SHUTDOWN_TIMEOUT_S)
+            except BaseException as e:
+                log.exception("closing the backend failed")
+                lines.append((f"closing the backend: {type(e).__name__}: {e}", "red"))
+        with contextlib.suppress(Exception):
+            flush()
+            _send(writer, ("view", state["seq"] + 1, None, session.status()))
+            _send(writer, ("bye", error))
+            await writer.drain()
+            writer.close()
+        listener.cancel()
+    return 0 if error is None else 3
+
+
+class GcsProcess:
+    """A :class:`ConsoleSession` in a process of its own, with :class:`GcsThread`'s
+    interface (``view``, ``seq``, ``status``, ``take_lines``, ``call``, ``error``,
+    ``on_stop``, ``publishing``, :meth:`aclose`, :meth:`stop`). :meth:`start` from the
+    console's running loop; ``on_stop`` is then called on that loop."""
+
+    def __init__(self, scenario: Scenario, options: RunOptions,
+                 period: float = PUBLISH_PERIOD_S) -> None:
+        self.scenario = scenario
+        self.options = options
+        self.period = period
+        self.view: ConsoleView | None = None
+        self.seq = 0
+        self.status = SessionStatus(opened=False, closed=False, phase="idle", busy=False)
+        self.error: BaseException | None = None
+        self.on_stop: Callable[[BaseException | None], None] | None = None
+        self.proc: Any = None
+        self._publishing = True
+        self._lines: deque[tuple[str, str]] = deque()
+        self._replies: dict[int, asyncio.Future] = {}
+        self._ids = 0
+        self._sock: socket.socket | None = None
+        self._writer: asyncio.StreamWriter | None = None
+        self._reader_task: asyncio.Task | None = None
+        self._done = False
+        self._bye = False
+
+    def start(self) -> None:
+        ctx = multiprocessing.get_context("spawn")  # the console's loop and threads run
+        ours, theirs = socket.socketpair()
+        # multiprocessing hands the socket to the child (its pickler duplicates the fd)
+        self.proc = ctx.Process(target=_process_main, name="uav-hunt-console-gcs",
+                                args=(theirs, self.scenario, self.options, self.period),
+                                daemon=True)
+        self.proc.start()
+        theirs.close()
+        self._sock = ours
+        self._reader_task = asyncio.get_running_loop().create_task(self._read())
+        self._connected = asyncio.Event()
+
+    @property
+    def running(self) -> bool:
+        return self.proc is not None and not self._done
+
+    @property
+    def publishing(self) -> bool:
+        return self._publishing
+
+    @publishing.setter
+    def publishing(self, on: bool) -> None:
+        self._publishing = on
+        if self._writer is not None and not self._done:
+            _send(self._writer, ("publishing", on))
+
+    def take_lines(self) -> list[tuple[str, str]]:
+        out = []
+        while self._lines:
+            out.append(self._lines.popleft())
+        return out
+
+    def mirror(self, text: str, style: str = "") -> None:
+        """A line the console said, for `console --attach` watchers (the GCS publishes)."""
+        if self._writer is not None and not self._done:
+            _send(self._writer, ("say", text, style))
+
+    async def call(self, fn: Call, *args: Any, **kwargs: Any) -> Any:
+        if self.proc is not None and not self._done:
+            await self._connected.wait()
+        if self._done or self._writer is None:
+            raise GcsDown(self._why())
+        self._ids += 1
+        fut = asyncio.get_running_loop().create_future()
+        self._replies[self._ids] = fut
+        _send(self._writer, ("call", self._ids, fn, args, kwargs))
+        return await fut
+
+    async def aclose(self, timeout: float = SHUTDOWN_TIMEOUT_S) -> None:
+        """Ask the GCS to close its backend (no landing) and wait for the process to end."""
+        if self.proc is None:
+            return
+        if not self._done and self._writer is not None:
+            with contextlib.suppress(Exception):
+                _send(self._writer, ("stop",))
+            if self._reader_task is not None:
+                with contextlib.suppress(Exception):
+                    await asyncio.wait_for(asyncio.shield(self._reader_task), timeout)
+        await asyncio.to_thread(self.stop, 5.0)
+
+    def stop(self, timeout: float = SHUTDOWN_TIMEOUT_S) -> None:
+        """Without a loop (however the console ended): closing our end is a stop for the
+        GCS (EOF); wait for it to close its backend and exit, else terminate it."""
+        if self.proc is None:
+            return
+        if self._sock is not None:
+            with contextlib.suppress(OSError):
+                self._sock.shutdown(socket.SHUT_RDWR)
+        self.proc.join(timeout)
+        if self.proc.is_alive():
+            self.proc.terminate()  # its children follow it (PR_SET_PDEATHSIG)
+            self.proc.join(5.0)
+
+    def _why(self) -> str:
+        if self.error is not None:
+            return f"the ground station stopped: {self.error}"
+        return "the ground station is not running"
+
+    async def _read(self) -> None:
+        assert self._sock is not None
+        error: BaseException | None = None
+        try:
+            reader, self._writer = await asyncio.open_connection(sock=self._sock)
+            self._connected.set()
+            while (msg := await _receive(reader)) is not None:
+                kind = msg[0]
+                if kind == "view":
+                    _, seq, view, status = msg
+                    if view is not None:
+                        self.view = view
+                    self.seq, self.status = seq, status
+                    _send(self._writer, ("ack", seq))
+                elif kind == "lines":
+                    self._lines.extend(msg[1])
+                elif kind == "reply":
+                    _, cid, ok, value = msg
+                    fut = self._replies.pop(cid, None)
+                    if fut is not None and not fut.done():
+                        if ok:
+                            fut.set_result(value)
+                        else:
+                            fut.set_exception(value)
+                elif kind == "bye":
+                    self._bye = True
+                    if msg[1] is not None:
+                        error = RuntimeError(msg[1])
+            if not self._bye:
+                await asyncio.to_thread(self.proc.join, 5.0)
+                error = RuntimeError(f"the GCS process exited (code {self.proc.exitcode})")
+        except Exception as e:
+            error = e
+        finally:
+            self.error = error
+            self._done = True
+            self._connected.set()
+            for fut in self._replies.values():
+                if not fut.done():
+                    fut.set_exception(GcsDown(self._why()))
+            self._replies.clear()
+            if self.on_stop is not None:
+                with contextlib.suppress(Exception):
+                    self.on_stop(error)
+
+
+
+GcsHost = GcsThread | GcsProcess
+
+
+def open_gcs(scenario: Scenario, options: RunOptions, backend: Backend | None = None) -> GcsHost:
+    """Where the console's ground station runs: vehicles over MAVLink (SITL, external) in a
+    process of its own; in-process vehicles (models stepped by the GCS itself: no streams to
+    keep) or a given backend object in a thread of this process."""
+    if options.mode == "inprocess" or backend is not None:
+        return GcsThread(ConsoleSession(scenario, options, lambda text, style: None))
+    return GcsProcess(scenario, options)

@@ -1,11 +1,13 @@
 """The console against real vehicle processes (SITL: router, world and one emulated PX4 per
 hunter over MAVLink/UDP and zenoh on 127.0.0.1): `start` flies fig5 to capture, `land all`
 lands them disarmed, `target` moves the world's target, quitting leaves no process behind
-and writes the run folder."""
+and writes the run folder. The console's ground station runs in a process of its own (the
+console shows what it publishes)."""
 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -18,23 +20,33 @@ from tests.mission.console.conftest import SIZE, log_lines, type_command, wait_f
 pytestmark = pytest.mark.timeout(240)
 
 
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, IndexError):
+        return False
+    return state not in ("Z", "X")  # a zombie is gone, only not yet reaped
+
+
 async def test_sitl_console_start_captures_fig5_then_land_all(tmp_path):
     scenario = load_scenario(find_scenario("fig5"))  # speed 4, as the scenario has
     app = ConsoleApp(scenario, RunOptions(out_dir=tmp_path, mode="sitl", plots=False))
     async with app.run_test(size=SIZE) as pilot:
         await wait_for(pilot, lambda: app.ready.is_set() or not app.is_running, 60, "vehicles")
         assert app.ready.is_set(), log_lines(app)
-        launcher = app.session.backend.inner.launcher
-        children = [c.proc for c in launcher.children]
+        assert app.session is None  # the GCS is another process: the console sees its views
+        gcs = app.gcs
+        children = gcs.status.pids
         assert len(children) >= 5  # world + 4 vehicles
+        assert all(_alive(p) for p in (gcs.proc.pid, *children))
         await wait_for(pilot, lambda: app.last_view is not None
                        and all(r.link == "ok" and r.position is not None
                                for r in app.last_view.rows), 30, "telemetry")
-        assert app.session.phase == "idle"
+        assert gcs.status.phase == "idle"
         assert {r.mode for r in app.last_view.rows} == {"Hold"}
 
         await type_command(pilot, "start")
-        await wait_for(pilot, lambda: app.session.phase == "captured" and not app.session.busy
+        await wait_for(pilot, lambda: gcs.status.phase == "captured" and not gcs.status.busy
                        and app.last_view.hunt.phase == "captured", 150, "captured, shown")
         view = app.last_view
         assert view.hunt.within == 4, view.hunt
@@ -43,7 +55,7 @@ async def test_sitl_console_start_captures_fig5_then_land_all(tmp_path):
         assert any("captured in" in x for x in log_lines(app))
 
         await type_command(pilot, "land all")
-        await wait_for(pilot, lambda: app.session.phase == "landed"
+        await wait_for(pilot, lambda: gcs.status.phase == "landed"
                        and app.last_view.hunt.phase == "landed", 90, "landed, shown")
         await pilot.pause(0.3)
         table = app.query_one(FleetTable)
@@ -57,8 +69,9 @@ async def test_sitl_console_start_captures_fig5_then_land_all(tmp_path):
                                                       strict=True)) < 1e-6, 10, "target moved")
 
         await type_command(pilot, "quit")
-        await wait_for(pilot, lambda: app.session.closed, 60, "closed")
-    assert all(p.poll() is not None for p in children), "a process was left behind"
+        await wait_for(pilot, lambda: gcs.status.closed, 60, "closed")
+    assert gcs.proc.exitcode == 0
+    assert not any(_alive(p) for p in children), "a process was left behind"
     report = json.loads((tmp_path / "report.json").read_text())
     assert report["captured"] is True and report["mode"] == "sitl"
     assert (tmp_path / "trajectories.csv").exists()
