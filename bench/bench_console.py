@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import importlib
 import json
 import math
 import os
@@ -89,6 +90,12 @@ async def stream_holds(session: ConsoleSession) -> None:
     session.backend.command(cmds)  # the Fleet streams them at its position rate until stopped
 
 
+def probe(name: str):
+    """One of the functions above, from this file imported by its name (bench_console): the
+    GCS process unpickles it by reference, where ``__main__`` is another program."""
+    return getattr(importlib.import_module(Path(__file__).stem), name)
+
+
 def intervals(times: list[list[float]], t0: float, t1: float) -> tuple[list[float], list[float]]:
     out, rates = [], []
     for vt in times:
@@ -125,7 +132,7 @@ async def window(gcs: GcsHost, scenario, seconds: float, console: bool) -> dict:
     else:
         await asyncio.sleep(1.0)
         t0, t1, cpu = await measure(seconds)
-    iv, rates = intervals(await gcs.call(send_times), t0, t1)
+    iv, rates = intervals(await gcs.call(probe("send_times")), t0, t1)
     return {
         "console": console,
         "vehicles": len(scenario.sysids),
@@ -151,7 +158,7 @@ async def run(n: int, seconds: float, rounds: int, thread: bool) -> list[dict]:
     gcs.start()
     try:
         await gcs.call("open")  # router, world and the N vehicles, started by the GCS
-        await gcs.call(stream_holds)
+        await gcs.call(probe("stream_holds"))
         results = []
         for _ in range(rounds):
             results.append(await window(gcs, scenario, seconds, console=False))

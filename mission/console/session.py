@@ -19,12 +19,13 @@ import ctypes
 import inspect
 import logging
 import math
-import multiprocessing
 import os
 import pickle
 import signal
 import socket
 import struct
+import subprocess
+import sys
 import tempfile
 import threading
 from collections import deque
@@ -680,9 +681,10 @@ class GcsThread:
 # to be scheduled (bench_console: 20 vehicles, setpoint p99 6.6 x the console-less run).
 # Messages are pickled tuples, length-prefixed, over a socketpair; both ends are asyncio
 # streams, so neither side ever blocks on the other.
-#   GCS -> console: ("view", seq, view, status) ("lines", [...]) ("reply", id, ok, value)
-#                   ("bye", error text or None)
-#   console -> GCS: ("call", id, fn, args, kwargs) ("ack", seq) ("publishing", bool) ("stop",)
+#   GCS -> console: ("view", seq, view, status) ("lines", [...]) ("status", status)
+#                   ("reply", id, ok, value) ("bye", error text or None)
+#   console -> GCS: ("init", scenario, options, period) ("call", id, fn, args, kwargs)
+#                   ("ack", seq) ("publishing", bool) ("say", text, style) ("stop",)
 # A view is sent only once the previous one was acknowledged: a slow console gets fewer
 # views, never a backlog. EOF on the socket (the console is gone, however) is a stop.
 
@@ -711,28 +713,24 @@ def _portable(e: BaseException) -> BaseException:
         return RuntimeError(f"{type(e).__name__}: {e}")
 
 
-def _process_main(sock: socket.socket, scenario: Scenario, options: RunOptions,
-                  period: float) -> None:
-    """The GCS process: a ConsoleSession serving the console over ``sock``."""
+def _process_entry() -> None:
+    """The GCS process (``python -c``, the socket's fd in argv): a ConsoleSession serving
+    the console. Its stdout and stderr are a log file of the console's (the terminal is
+    textual's)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the console's to handle
     with contextlib.suppress(Exception):  # and the GCS goes when the console goes
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-    # the terminal is textual's: what the GCS prints goes to a file
-    logfile = Path(tempfile.gettempdir()) / f"uav-hunt-console-gcs-{os.getpid()}.log"
-    out = os.open(logfile, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
-    os.dup2(out, 1)
-    os.dup2(out, 2)
     logging.basicConfig(level=logging.WARNING)
-    code = asyncio.run(_process_serve(sock, scenario, options, period))
-    with contextlib.suppress(OSError):
-        if code == 0:
-            logfile.unlink()  # nothing went wrong: nothing to keep
-    os._exit(code)  # no atexit of the console's (it shares nothing we must flush)
+    sock = socket.socket(fileno=int(sys.argv[1]))
+    sys.exit(asyncio.run(_process_serve(sock)))
 
 
-async def _process_serve(sock: socket.socket, scenario: Scenario, options: RunOptions,
-                         period: float) -> int:
+async def _process_serve(sock: socket.socket) -> int:
     reader, writer = await asyncio.open_connection(sock=sock)
+    init = await _receive(reader)  # ("init", scenario, options, period)
+    if init is None:
+        return 0
+    _, scenario, options, period = init
     lines: list[tuple[str, str]] = []
 
     def say(text: str, style: str = "") -> None:
@@ -754,6 +752,7 @@ async def _process_serve(sock: socket.socket, scenario: Scenario, options: RunOp
         except Exception as e:
             value, ok = _portable(e), False
         flush()
+        _send(writer, ("status", session.status()))  # current when the call returns
         _send(writer, ("reply", cid, ok, value))
 
     async def publish() -> None:
@@ -844,13 +843,20 @@ class GcsProcess:
         self._bye = False
 
     def start(self) -> None:
-        ctx = multiprocessing.get_context("spawn")  # the console's loop and threads run
+        """Start the GCS process (a fresh interpreter: the console's loop and threads run
+        here, nothing of them is forked) and hand it the scenario."""
         ours, theirs = socket.socketpair()
-        # multiprocessing hands the socket to the child (its pickler duplicates the fd)
-        self.proc = ctx.Process(target=_process_main, name="uav-hunt-console-gcs",
-                                args=(theirs, self.scenario, self.options, self.period),
-                                daemon=True)
-        self.proc.start()
+        fd = theirs.fileno()
+        self.logfile = Path(tempfile.gettempdir()) / f"uav-hunt-console-gcs-{os.getpid()}-{fd}.log"
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+        with open(self.logfile, "wb") as log_out:
+            self.proc = subprocess.Popen(
+                [sys.executable, "-c",
+                 "from mission.console.session import _process_entry; _process_entry()",
+                 str(fd)],
+                pass_fds=(fd,), stdin=subprocess.DEVNULL, stdout=log_out, stderr=log_out,
+                env=env,
+            )
         theirs.close()
         self._sock = ours
         self._reader_task = asyncio.get_running_loop().create_task(self._read())
@@ -912,10 +918,15 @@ class GcsProcess:
         if self._sock is not None:
             with contextlib.suppress(OSError):
                 self._sock.shutdown(socket.SHUT_RDWR)
-        self.proc.join(timeout)
-        if self.proc.is_alive():
+        try:
+            self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
             self.proc.terminate()  # its children follow it (PR_SET_PDEATHSIG)
-            self.proc.join(5.0)
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                self.proc.wait(5.0)
+        if self.proc.returncode == 0:
+            with contextlib.suppress(OSError):
+                self.logfile.unlink()  # nothing went wrong: nothing to keep
 
     def _why(self) -> str:
         if self.error is not None:
@@ -927,6 +938,7 @@ class GcsProcess:
         error: BaseException | None = None
         try:
             reader, self._writer = await asyncio.open_connection(sock=self._sock)
+            _send(self._writer, ("init", self.scenario, self.options, self.period))
             self._connected.set()
             while (msg := await _receive(reader)) is not None:
                 kind = msg[0]
@@ -938,6 +950,8 @@ class GcsProcess:
                     _send(self._writer, ("ack", seq))
                 elif kind == "lines":
                     self._lines.extend(msg[1])
+                elif kind == "status":
+                    self.status = msg[1]
                 elif kind == "reply":
                     _, cid, ok, value = msg
                     fut = self._replies.pop(cid, None)
@@ -951,8 +965,10 @@ class GcsProcess:
                     if msg[1] is not None:
                         error = RuntimeError(msg[1])
             if not self._bye:
-                await asyncio.to_thread(self.proc.join, 5.0)
-                error = RuntimeError(f"the GCS process exited (code {self.proc.exitcode})")
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    await asyncio.to_thread(self.proc.wait, 5.0)
+                error = RuntimeError(f"the GCS process exited (code {self.proc.returncode}; "
+                                     f"its output: {self.logfile})")
         except Exception as e:
             error = e
         finally:

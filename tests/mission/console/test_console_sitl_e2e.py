@@ -70,7 +70,7 @@ async def test_sitl_console_start_captures_fig5_then_land_all(tmp_path):
 
         await type_command(pilot, "quit")
         await wait_for(pilot, lambda: gcs.status.closed, 60, "closed")
-    assert gcs.proc.exitcode == 0
+    assert gcs.proc.returncode == 0
     assert not any(_alive(p) for p in children), "a process was left behind"
     report = json.loads((tmp_path / "report.json").read_text())
     assert report["captured"] is True and report["mode"] == "sitl"

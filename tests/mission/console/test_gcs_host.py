@@ -99,7 +99,7 @@ async def test_gcs_process_publishes_views_and_carries_commands(tmp_path):
             await gcs.call("close")  # only the console's verbs cross
     finally:
         await gcs.aclose()
-    assert gcs.proc.exitcode == 0 and gcs.error is None and told == [None]
+    assert gcs.proc.returncode == 0 and gcs.error is None and told == [None]
     assert gcs.status.closed
     with pytest.raises(GcsDown):
         await gcs.call("any_in_air")
@@ -118,7 +118,7 @@ async def test_gcs_process_crash_is_told_and_it_closes_its_backend(tmp_path):
         await gcs.aclose()
     assert "ZeroDivisionError: a bug in the view" in str(told[0])
     assert gcs.status.closed  # closed before it said goodbye
-    assert gcs.proc.exitcode == 3
+    assert gcs.proc.returncode == 3
     assert any("the ground station crashed" in text for text, _ in gcs.take_lines())
 
 
@@ -136,7 +136,7 @@ async def test_a_killed_gcs_process_fails_the_pending_call_instead_of_hanging(tm
             await pending
     finally:
         await gcs.aclose()
-    assert gcs.proc.exitcode == -signal.SIGKILL and len(told) == 1
+    assert gcs.proc.returncode == -signal.SIGKILL and len(told) == 1
 
 
 async def asyncio_forever(session) -> None:  # runs in the GCS process
