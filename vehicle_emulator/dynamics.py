@@ -108,7 +108,8 @@ class QuadrotorModel:
         px, py, pz = s.position
         px, py, pz = px + vx * dt, py + vy * dt, pz + vz * dt
         dq = quat_mul(s.attitude, (0.0, 0.5 * wx * dt, 0.5 * wy * dt, 0.5 * wz * dt))
-        q = q_normalized(tuple(a + b for a, b in zip(s.attitude, dq, strict=True)))
+        qw, qx, qy, qz = (a + b for a, b in zip(s.attitude, dq, strict=True))
+        q = q_normalized((qw, qx, qy, qz))
 
         on_ground = False
         if pz >= self.ground_z and vz >= 0.0:
@@ -124,7 +125,7 @@ class QuadrotorModel:
             velocity=(vx, vy, vz),
             attitude=q,
             rates=(wx, wy, wz),
-            motors=u,
+            motors=(u0, u1, u2, u3),
             acceleration=(ax, ay, az),
             on_ground=on_ground,
         )

@@ -485,7 +485,8 @@ class MessageHandler:
             )
         )
         if mask & _ATTITUDE:
-            self.v.offboard_setpoint(RatesSetpoint(rates, thrust))
+            roll, pitch, yaw = rates
+            self.v.offboard_setpoint(RatesSetpoint((roll, pitch, yaw), thrust))
             return
         q = tuple(m.q)
         if not all(math.isfinite(c) for c in q):

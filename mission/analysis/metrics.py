@@ -343,7 +343,7 @@ def compute_metrics(recording: Recording, scenario: Scenario) -> Metrics:
     jerks = jerk(times, positions)
     if jerks.shape[0]:
         rms_each = np.sqrt(np.mean(jerks**2, axis=0))
-        rms_by = {s: float(rms_each[i]) for i, s in enumerate(sysids)}
+        rms_by: dict[int, float | None] = {s: float(rms_each[i]) for i, s in enumerate(sysids)}
         rms_all: float | None = float(np.sqrt(np.mean(jerks**2)))
     else:
         rms_by = {s: None for s in sysids}

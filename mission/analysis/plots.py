@@ -286,6 +286,7 @@ def draw_top_view(
         ax.plot(tgt[:, 0], tgt[:, 1], color="k", lw=1.2, label="target")
         ax.plot(tgt[-1, 0], tgt[-1, 1], "*", color="k", ms=12)
     for o, track in _obstacle_tracks(frames):
+        patch: Rectangle | Circle
         if o.kind == "box":
             patch = Rectangle(
                 (o.centre[0] - o.half_extents[0], o.centre[1] - o.half_extents[1]),

@@ -84,7 +84,7 @@ def _truth(value: TruthInput | None) -> tuple[float, bool, int]:
     if value is None:
         return 0.0, False, 0
     if hasattr(value, "downwash_exposure_s"):
-        exposure = float(value.downwash_exposure_s)
+        exposure = float(getattr(value, "downwash_exposure_s"))  # noqa: B009 (a VehicleTruth)
         count = int(getattr(value, "collisions", 0))
         collided = bool(getattr(value, "collided", False)) or count > 0
         return exposure, collided, count
