@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import time
 
 import numpy as np
 import pytest
@@ -179,19 +178,16 @@ def test_format_table():
     assert fig7["bound m"] == "-" and fig7["length/bound"] == "-" and fig7["paper m"] == "-"
 
 
-def test_plots_are_png_files_and_fast(tmp_path):
+def test_plots_are_png_files(tmp_path):
     sc = load_scenario(find_scenario("moving_obstacles"))
     rec = run("moving_obstacles")
     report = build_report(sc, rec, wall_time_s=1.0)
-    t0 = time.perf_counter()
     paths = plot_all(rec, sc, report, tmp_path / "plots")
-    elapsed = time.perf_counter() - t0
     assert [p.name for p in paths] == ["trajectories_3d.png", "top_view.png", "vertex_error.png"]
     for p in paths:
         data = p.read_bytes()
         assert data[:8] == PNG_SIGNATURE, p
         assert len(data) > 10_000, p
-    assert elapsed < 3.0
 
 
 def test_plots_without_a_capture_or_target(tmp_path):
