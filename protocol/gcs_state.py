@@ -49,9 +49,9 @@ from protocol.payloads import (
     _get,
     _integer,
     _non_negative,
-    _reject_constant,
     _set,
     _vec3,
+    json_object,
 )
 
 SCHEMA_MOVE_TARGET = "uav-hunt/move-target"
@@ -79,14 +79,8 @@ def encode_move_target(m: MoveTarget) -> bytes:
 
 
 def decode_move_target(data: bytes) -> MoveTarget:
-    if len(data) > MAX_PAYLOAD_BYTES:
-        raise PayloadError(f"payload of {len(data)} bytes is larger than {MAX_PAYLOAD_BYTES}")
-    try:
-        d = json.loads(bytes(data).decode())
-    except (UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise PayloadError(f"not UTF-8 JSON: {e}") from None
-    if not isinstance(d, dict):
-        raise PayloadError("not a JSON object")
+    """The MoveTarget a payload holds; PayloadError for anything else."""
+    d = json_object(data, MAX_PAYLOAD_BYTES)
     if d.get("schema") != SCHEMA_MOVE_TARGET or d.get("v") != VERSION:
         raise PayloadError(f"expected schema {SCHEMA_MOVE_TARGET} v{VERSION}, got "
                            f"{d.get('schema')!r} v{d.get('v')!r}")
@@ -496,27 +490,7 @@ def encode_gcs(value: GcsPayload) -> bytes:
 
 def decode_gcs(data: bytes | bytearray | memoryview | str, expected: type[G]) -> G:
     """Decode one GCS payload of type ``expected``; PayloadError for anything else."""
-    if isinstance(data, memoryview | bytearray):
-        data = bytes(data)
-    if isinstance(data, bytes):
-        if len(data) > MAX_PAYLOAD_BYTES:
-            raise PayloadError(f"payload of {len(data)} bytes exceeds {MAX_PAYLOAD_BYTES}")
-        try:
-            text = data.decode("utf-8")
-        except UnicodeDecodeError as exc:
-            raise PayloadError(f"not UTF-8: {exc}") from None
-    elif isinstance(data, str):
-        text = data
-    else:
-        raise PayloadError(f"expected bytes or str, got {type(data).__name__}")
-    try:
-        obj = json.loads(text, parse_constant=_reject_constant)
-    except PayloadError:
-        raise
-    except (ValueError, RecursionError) as exc:
-        raise PayloadError(f"not JSON: {exc}") from None
-    if not isinstance(obj, dict):
-        raise PayloadError(f"expected a JSON object, got {type(obj).__name__}")
+    obj = json_object(data, MAX_PAYLOAD_BYTES)
     if obj.get("schema") != expected.SCHEMA:
         raise PayloadError(f"expected schema {expected.SCHEMA!r}, got {obj.get('schema')!r}")
     try:

@@ -485,16 +485,14 @@ def encode(value: Payload) -> bytes:
         raise PayloadError(f"cannot encode {type(value).__name__}: {exc}") from exc
 
 
-def decode(data: bytes | bytearray | memoryview | str, expected: type[P] | None = None) -> P:
-    """Decode one payload; when ``expected`` is given, only that payload type is accepted.
-
-    Raises PayloadError for anything wrong; never another exception.
-    """
+def json_object(data: bytes | bytearray | memoryview | str, max_bytes: int) -> dict[str, Any]:
+    """The JSON object a payload holds (at most ``max_bytes``, UTF-8, no NaN or infinity);
+    PayloadError for anything else. The first step of every payload decoder."""
     if isinstance(data, memoryview | bytearray):
         data = bytes(data)
     if isinstance(data, bytes):
-        if len(data) > MAX_PAYLOAD_BYTES:
-            raise PayloadError(f"payload of {len(data)} bytes exceeds {MAX_PAYLOAD_BYTES}")
+        if len(data) > max_bytes:
+            raise PayloadError(f"payload of {len(data)} bytes exceeds {max_bytes}")
         try:
             text = data.decode("utf-8")
         except UnicodeDecodeError as exc:
@@ -511,6 +509,15 @@ def decode(data: bytes | bytearray | memoryview | str, expected: type[P] | None 
         raise PayloadError(f"not JSON: {exc}") from None
     if not isinstance(obj, dict):
         raise PayloadError(f"expected a JSON object, got {type(obj).__name__}")
+    return obj
+
+
+def decode(data: bytes | bytearray | memoryview | str, expected: type[P] | None = None) -> P:
+    """Decode one payload; when ``expected`` is given, only that payload type is accepted.
+
+    Raises PayloadError for anything wrong; never another exception.
+    """
+    obj = json_object(data, MAX_PAYLOAD_BYTES)
     schema = obj.get("schema")
     if expected is not None:
         cls: Any = expected
