@@ -230,4 +230,6 @@ class HuntPanel(Static):
         text = hunt_text(info)
         if self._shown is None or not _same(self._shown, text):
             self._shown = text
-            self.update(text)
+            # its size is fixed by the layout (a column 44 wide, the middle's height): no
+            # layout pass, which costs a whole screen's (3/4 of the UI's CPU at 20 vehicles)
+            self.update(text, layout=False)
