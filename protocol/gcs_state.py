@@ -60,6 +60,8 @@ VERSION = 1
 
 @dataclass(frozen=True)
 class MoveTarget:
+    """The operator's request to move the simulated static target (ENU, m)."""
+
     position: tuple[float, float, float]  # ENU, m
 
     def __post_init__(self) -> None:

@@ -7,6 +7,8 @@ from dataclasses import dataclass
 
 @dataclass
 class Battery:
+    """A battery discharged by the motors' thrust: voltage, current and remaining charge."""
+
     cells: int = 4
     capacity_mah: float = 5000.0
     consumed_mah: float = 0.0

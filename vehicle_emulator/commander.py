@@ -99,6 +99,9 @@ class OffboardStream:
 
 @dataclass
 class Commander:
+    """PX4's commander and navigator in one: arming, modes, takeoff/land/RTL, offboard,
+    failsafes."""
+
     params: ParamStore
     armed: bool = False
     mode: FlightMode = FlightMode.HOLD

@@ -63,6 +63,8 @@ class TrajectorySetpoint:
 
 @dataclass(frozen=True)
 class AttitudeSetpoint:
+    """PX4 vehicle_attitude_setpoint: attitude quaternion (FRD in NED) and collective thrust."""
+
     attitude: Quat
     thrust: float  # collective, 0..1 (body -z)
     yawspeed: float = NAN
@@ -70,6 +72,8 @@ class AttitudeSetpoint:
 
 @dataclass(frozen=True)
 class RatesSetpoint:
+    """PX4 vehicle_rates_setpoint: body rates (rad/s) and collective thrust."""
+
     rates: Vec3  # body, rad/s
     thrust: float
 
@@ -321,6 +325,8 @@ _RP_SCALE = 1.0 / math.sqrt(2.0)  # PX4 normalises roll/pitch columns so each ro
 
 @dataclass(frozen=True)
 class MixerOutput:
+    """The normalised motor commands of one control step, and whether the mixer saturated."""
+
     motors: tuple[float, float, float, float]
     saturated_pos: tuple[bool, bool, bool]
     saturated_neg: tuple[bool, bool, bool]

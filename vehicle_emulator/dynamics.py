@@ -26,6 +26,8 @@ STEP_S = 1.0 / 250.0
 
 @dataclass(frozen=True)
 class AirframeParams:
+    """PX4 SIH airframe: mass, inertia, rotor thrust and torque, arm lengths, drag, motor lag."""
+
     mass: float = 1.0
     ixx: float = 0.025
     iyy: float = 0.025
@@ -38,14 +40,12 @@ class AirframeParams:
     kdw: float = 0.025
     t_tau: float = 0.05
 
-    @property
-    def hover_throttle(self) -> float:
-        """Per-motor command that balances weight: m g / (4 T_MAX)."""
-        return self.mass * STANDARD_GRAVITY / (4.0 * self.t_max)
 
 
 @dataclass
 class RigidBodyState:
+    """The rigid body's state in its local NED frame (origin at home), body FRD."""
+
     position: Vec3 = (0.0, 0.0, 0.0)  # NED, m, relative to home
     velocity: Vec3 = (0.0, 0.0, 0.0)  # NED, m/s
     attitude: Quat = (1.0, 0.0, 0.0, 0.0)  # body FRD -> NED

@@ -26,6 +26,8 @@ MIN_COURSE_SPEED = 0.5  # m/s: slower than this the target's course is kept as i
 
 @dataclass
 class FollowTarget:
+    """PX4's follow-me: the FOLLOW_TARGET stream and the FLW_TGT_* geometry."""
+
     last: float = -math.inf
     position: Vec3 = (0.0, 0.0, 0.0)  # target, local NED (filtered)
     velocity: Vec3 = (0.0, 0.0, 0.0)

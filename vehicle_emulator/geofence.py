@@ -22,6 +22,8 @@ XY = tuple[float, float]
 
 @dataclass(frozen=True)
 class Polygon:
+    """A fence polygon in the local frame: inclusion or exclusion."""
+
     vertices: tuple[XY, ...]  # local (north, east)
     inclusion: bool
 
@@ -42,6 +44,8 @@ class Polygon:
 
 @dataclass(frozen=True)
 class Circle:
+    """A fence circle in the local frame: inclusion or exclusion."""
+
     center: XY
     radius: float
     inclusion: bool
@@ -52,6 +56,8 @@ class Circle:
 
 @dataclass
 class Geofence:
+    """The uploaded fence items and PX4's GF_* limits; tells whether a point breaches them."""
+
     zones: list[Polygon | Circle] = field(default_factory=list)
 
     def load(self, zones: list[Polygon | Circle]) -> None:

@@ -83,6 +83,7 @@ class NavItem:
 
 
 class MissionError(ValueError):
+    """A mission item the vehicle cannot take; carries the MAV_MISSION_RESULT to answer."""
     def __init__(self, result: int, why: str) -> None:
         super().__init__(why)
         self.result = result

@@ -33,6 +33,8 @@ APPROACH_M = 1.5  # farther than this from the circle: fly to it first
 
 @dataclass
 class Orbit:
+    """PX4's orbit mode: centre, radius (sign = direction), speed, yaw behaviour."""
+
     center: tuple[float, float] = (0.0, 0.0)
     z: float = 0.0
     radius: float = 1.0  # m, > 0

@@ -16,6 +16,8 @@ REAL32 = 9  # MAV_PARAM_TYPE_REAL32
 
 @dataclass(frozen=True)
 class ParamSpec:
+    """One PX4 parameter: name, MAVLink type, default, range, what it does here."""
+
     name: str
     type: int
     default: float

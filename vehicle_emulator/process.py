@@ -44,6 +44,7 @@ MAX_LAG_S = 0.25  # wall seconds behind schedule before the loop gives up catchi
 
 
 class PortInUse(OSError):
+    """A PX4 SITL port of this instance is taken (another vehicle, another run)."""
     def __init__(self, host: str, port: int) -> None:
         super().__init__(f"UDP port {port} on {host} is already in use")
         self.port = port
@@ -51,6 +52,8 @@ class PortInUse(OSError):
 
 @dataclass
 class VehicleConfig:
+    """What one vehicle process is started with: instance, home, origin, speed, links, world."""
+
     instance: int = 0
     home_en: tuple[float, float] = (0.0, 0.0)  # spawn point, world ENU (east, north) m
     origin: GeoOrigin = field(default_factory=lambda: GeoOrigin(*DEFAULT_ORIGIN))
@@ -77,6 +80,7 @@ def _bind(host: str, port: int) -> socket.socket:
 
 
 class VehicleProcess:
+    """The process shell around a VehicleModel: paces it, runs its MAVLink links and world link."""
     def __init__(self, cfg: VehicleConfig, world_link=None) -> None:
         self.cfg = cfg
         params = ParamStore()

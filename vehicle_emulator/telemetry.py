@@ -95,6 +95,8 @@ LIBRARY_VERSION_HASH = bytes.fromhex("5ed32cee2eb03b7f")
 
 
 class ProtocolVersionMessage(M.MAVLink_message):  # type: ignore[name-defined]
+    """MAVLink PROTOCOL_VERSION (300), which this pymavlink's common dialect lacks."""
+
     id = MAVLINK_MSG_ID_PROTOCOL_VERSION
     msgname = "PROTOCOL_VERSION"
     fieldnames = [

@@ -47,6 +47,9 @@ def airframe_from_params(p: ParamStore) -> AirframeParams:
 
 
 class VehicleModel:
+    """One emulated PX4 vehicle, pure: commander, control cascade, battery and rigid body,
+    stepped at 250 Hz with time passed in."""
+
     def __init__(self, params: ParamStore | None = None) -> None:
         self.params = params or ParamStore()
         self.body = QuadrotorModel(airframe_from_params(self.params))
