@@ -3,10 +3,11 @@
 Layout: the fleet table on top; the map (top and side view) beside the hunt panel; the event
 log; the command line (press ``:``) and the footer with the key bindings.
 
-The ground station (the session: backend, missions, idle clock) runs on its own loop in a
-thread of its own (:class:`~mission.console.session.GcsThread`); this App never calls the
-backend. It shows the views the GCS thread publishes (checked at :data:`POLL_HZ`, the map
-redrawn at most at :data:`MAP_HZ`) and sends the operator's commands in, awaiting their
+The ground station (the session: backend, missions, idle clock) runs on its own loop, in a
+process of its own for MAVLink vehicles or a thread for in-process ones
+(:func:`~mission.console.session.open_gcs`); this App never calls the backend. It shows
+the views the GCS publishes (checked at :data:`POLL_HZ`, the map redrawn at most at
+:data:`MAP_HZ`) and sends the operator's commands in, awaiting their
 outcome on its own loop, so a repaint never delays a setpoint and a slow command never
 freezes the screen.
 """

@@ -3,9 +3,11 @@ actions of the command line carried out on them (no textual in here, no algorith
 
 Everything flies through the backend contract and :class:`mission.hunt.HuntMission`, as
 ``uav-hunt run`` does. The session and its mission loop run on the ground station's own
-asyncio loop, in a thread of their own (:class:`GcsThread`), never on the console's: a
-repaint of the terminal cannot delay a setpoint. The console reads the views the GCS thread
-publishes (immutable snapshots) and sends commands in with :meth:`GcsThread.call`.
+asyncio loop, never on the console's, so a repaint of the terminal cannot delay a setpoint:
+in a process of its own for vehicles over MAVLink (:class:`GcsProcess`: a thread would share
+the GIL with textual's), in a thread for in-process runs (:class:`GcsThread`). Either way the
+console reads the views the GCS publishes (immutable snapshots, :attr:`GcsThread.view`) and
+sends the operator's commands in by name (:meth:`GcsThread.call`), see :func:`open_gcs`.
 In-process, the backend is paced against the wall clock and an idle clock lets simulation
 time pass while no mission flies, so that commands take effect as they would on real
 vehicles.
