@@ -117,7 +117,7 @@ class ParamClient:
         async with self._lock(name):
             return await self._exchange(
                 name,
-                lambda: MAVLinkMessage(
+                lambda: M.MAVLink_param_request_read_message(
                     self.sysid, self.target_compid, name.encode(), -1
                 ),
             )
@@ -135,7 +135,7 @@ class ParamClient:
         async with self._lock(name):
             stored = await self._exchange(
                 name,
-                lambda: MAVLinkMessage(
+                lambda: M.MAVLink_param_set_message(
                     self.sysid, self.target_compid, name.encode(), raw, param_type
                 ),
             )
