@@ -47,5 +47,7 @@ async def test_tlog_records_both_directions_and_parses(processes, tmp_path):
     assert (255, "PARAM_REQUEST_READ") in by_src and (21, "PARAM_VALUE") in by_src
     assert (255, "COMMAND_LONG") in by_src and (21, "COMMAND_ACK") in by_src
     assert not any(src == 22 for src, _ in by_src)  # only this vehicle's traffic
-    assert frames == stats["rx"] + stats["tx"]  # nothing lost, nothing extra
+    # Nothing lost, nothing extra: what the fleet read, what it only logged (messages it
+    # does not read are written to the tlog undecoded), and what it sent.
+    assert frames == stats["rx"] + stats.get("skipped", 0) + stats["tx"]
     assert stamps == sorted(stamps) and t_start - 1 <= stamps[0] <= stamps[-1] <= t_end + 1
