@@ -71,6 +71,11 @@ COMMAND_BUDGET_S = {"arm": 20.0, "takeoff": 20.0, "offboard": 20.0, "land": 30.0
 ENSURE_FIRST_WAIT_S = 1.5  # simulation s for the state to show a command; doubles, capped
 ENSURE_MAX_WAIT_S = 6.0
 RETRYABLE = (MavResult.TEMPORARILY_REJECTED, MavResult.IN_PROGRESS)
+GONE_AFTER_S = 6.0  # simulation s of lost link during a phase command: the vehicle is gone
+
+
+class VehicleGone(VehicleFault):
+    """A vehicle's link stayed lost during a phase: the others go on without it."""
 
 # The vehicles' clock against the speed factor, over windows of wall time: below the warn
 # ratio it is a fault in the report; below the stop ratio for that many windows the run ends.
@@ -419,17 +424,30 @@ class MavlinkBackend:
     ) -> None:
         """Send a command until the vehicle's state shows it done (a lossy link loses
         commands and acks alike), with backoff, within ``COMMAND_BUDGET_S[what]``
-        simulation seconds. A final refusal (DENIED, UNSUPPORTED, ...) ends it at once."""
+        simulation seconds. A final refusal (DENIED, UNSUPPORTED, ...) ends it at once.
+
+        A vehicle whose link is lost is waited for (a lossy radio drops heartbeats too) up
+        to ``GONE_AFTER_S``; then it is gone (:class:`VehicleGone`): the phase goes on
+        without it, as the hunt does.
+        """
         budget = COMMAND_BUDGET_S[what]
         loop = asyncio.get_running_loop()
         give_up = loop.time() + budget / self.k
         wait, last = ENSURE_FIRST_WAIT_S, "no answer"
         while not done(v.state):
+            if not v.state.connected:
+                try:
+                    await v.wait_for(lambda s: s.connected, GONE_AFTER_S, "linked again")
+                except WaitTimeout:
+                    raise VehicleGone(v.sysid, f"link lost during {what}") from None
+                give_up = max(give_up, loop.time() + wait / self.k)
             try:
                 await send()
             except CommandError as e:
                 if e.result is not None and e.result not in RETRYABLE:
                     raise VehicleFault(v.sysid, f"{what}: {e}") from None
+                last = str(e)
+            except WaitTimeout as e:  # a command that waits on the vehicle's state itself
                 last = str(e)
             try:
                 await v.wait_for(done, wait, what)
@@ -597,7 +615,9 @@ async def _each(
     results = await asyncio.gather(*(action(v) for v in fleet), return_exceptions=True)
     failed: list[tuple[int, BaseException]] = []
     for v, r in zip(fleet, results, strict=True):
-        if isinstance(r, VehicleFault):
+        if isinstance(r, VehicleGone):
+            log.warning("%s: %s goes on without it", r, what)
+        elif isinstance(r, VehicleFault):
             failed.append((v.sysid, r))
         elif isinstance(r, FleetError | TimeoutError):
             failed.append((v.sysid, VehicleFault(v.sysid, f"{what}: {r}")))

@@ -220,3 +220,35 @@ def test_a_second_run_on_the_same_host_says_what_is_taken(tmp_path):
     assert proc.returncode == 0, err  # the first run was not disturbed
     assert report(first)["outcome"] == "captured"
     assert ours("chaos-first") == [] and ours("chaos-second") == []
+
+
+def test_a_frozen_world_holds_the_hunt_which_resumes_when_it_is_back(tmp_path):
+    """SIGSTOP the world (a perception system gone quiet) for a while, then SIGCONT: the
+    hunters hold while the picture is stale, and hunt on and capture once it is back."""
+    import threading
+
+    arena = "chaos-world-freeze"
+    proc = start_run(tmp_path, arena)  # Fig. 7: a 60 s hunt of a circling target
+    world = None
+    try:
+        wait_hunting(tmp_path, proc)
+        world = _world_pid(arena)
+        os.kill(world, signal.SIGSTOP)
+        threading.Event().wait(3.0)  # the outage itself: 3 s of wall time (12 s simulated)
+        os.kill(world, signal.SIGCONT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if world is not None:
+            try:
+                os.kill(world, signal.SIGCONT)
+            except ProcessLookupError:
+                pass
+        proc.kill()
+    assert "Traceback" not in err, err
+    r = report(tmp_path)
+    kinds = [f["what"] for f in r["faults"]]
+    assert "picture_lost" in kinds and "picture_back" in kinds
+    assert kinds.index("picture_lost") < kinds.index("picture_back")
+    assert r["outcome"] == "captured" and proc.returncode == 0
+    assert 5.0 < r["picture_lost_s"] < 20.0
+    assert ours(arena) == []
