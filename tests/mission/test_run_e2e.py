@@ -129,17 +129,20 @@ def test_demo_inprocess_prints_the_comparison_table(tmp_path):
     r = uav_hunt("demo", "--inprocess", "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
     lines = r.stdout.splitlines()
-    assert lines[0].split()[:2] == ["figure", "captured"]
-    rows = {" ".join(line.split()[:2]).replace(" yes", ""): line.split() for line in lines[2:9]}
-    for fig, paper in (
-        ("fig4", "26.30"),
-        ("fig5", "36.07"),
-        ("fig6", "53.94"),
-        ("fig4 flocking", "36.00"),
-        ("fig5 sliding_mode", "57.02"),
+    header = lines[0].split()
+    assert header[:4] == ["scenario", "strategy", "runs", "captured"]
+    rows = {tuple(line.split()[:2]): line.split() for line in lines[2:9]}
+    for key, paper in (
+        (("fig4", "pso"), "26.300"),
+        (("fig5", "pso"), "36.070"),
+        (("fig6", "pso"), "53.940"),
+        (("fig4", "flocking"), "36.000"),
+        (("fig5", "sliding_mode"), "57.020"),
+        (("fig6", "sliding_mode"), "65.510"),
     ):
-        cells = rows[fig]
-        assert "yes" in cells and paper in cells, cells
+        cells = rows[key]
+        assert cells[2:4] == ["1", "1"], cells  # one run, captured
+        assert cells[-1] == paper, cells
     for fig in ("fig4", "fig5", "fig6", "fig7", "fig6-sliding_mode"):
         assert (tmp_path / fig / "report.json").is_file()
         assert (tmp_path / fig / "trajectories_3d.png").is_file()
