@@ -42,7 +42,7 @@ from mission.console.commands import (
 )
 from mission.console.session import ConsoleSession, GcsDown, GcsHost, open_gcs
 from mission.console.state import ConsoleView
-from mission.console.widgets import FleetTable, HuntPanel, MapView, hunt_text
+from mission.console.widgets import FleetTable, HuntPanel, MapView, hunt_text, main_screen
 from mission.run import RunOptions
 from mission.scenario import Scenario
 from mission.strategies import AVAILABLE as STRATEGIES
@@ -279,14 +279,7 @@ class ConsoleApp(App):
 
     # ---- layout ---------------------------------------------------------------------------
     def compose(self) -> ComposeResult:
-        yield FleetTable(id="fleet")
-        with Horizontal(id="middle"):
-            yield MapView(id="map")
-            yield HuntPanel(id="hunt")
-        yield Static("", id="message")
-        yield RichLog(id="log", markup=False, wrap=True, max_lines=2000)
-        yield Input(placeholder="command (help lists them; Esc closes)", id="cmdline")
-        yield Footer()
+        yield from main_screen("command (help lists them; Esc closes)")
 
     def on_mount(self) -> None:
         self.sub_title = f"{self.scenario.name} ({self.options.mode})"

@@ -21,13 +21,12 @@ import zenoh
 from rich.text import Text
 from textual.app import App, ComposeResult
 from textual.binding import Binding
-from textual.containers import Horizontal
 from textual.widgets import Footer, Input, RichLog, Static
 
 from mission.console.app import ConsoleApp, DetailScreen
 from mission.console.mirror import LEVEL_STYLE, Trails, view_from_payloads
 from mission.console.state import ConsoleView
-from mission.console.widgets import FleetTable, HuntPanel, MapView
+from mission.console.widgets import FleetTable, HuntPanel, MapView, main_screen
 from protocol import keys
 from protocol.gcs_state import FleetStatus, GcsEvent, GcsEvents, GcsPlan, GcsStatus, decode_gcs
 from protocol.payloads import PayloadError
@@ -228,14 +227,7 @@ class AttachApp(App):
         self.refusal = f"read-only: attached to {self.arena}"
 
     def compose(self) -> ComposeResult:
-        yield FleetTable(id="fleet")
-        with Horizontal(id="middle"):
-            yield MapView(id="map")
-            yield HuntPanel(id="hunt")
-        yield Static("", id="message")
-        yield RichLog(id="log", markup=False, wrap=True, max_lines=2000)
-        yield Input(placeholder="quit, detail [ID], help (read-only; Esc closes)", id="cmdline")
-        yield Footer()
+        yield from main_screen("quit, detail [ID], help (read-only; Esc closes)")
 
     def on_mount(self) -> None:
         self.sub_title = f"watching {self.arena} (read-only)"

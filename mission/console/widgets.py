@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 from rich.text import Text
-from textual.widgets import DataTable, Static
+from textual.app import ComposeResult
+from textual.containers import Horizontal
+from textual.widgets import DataTable, Footer, Input, RichLog, Static
 
 from mission.console.canvas import BrailleCanvas, axes_rows, fit_limits
 from mission.console.state import HuntInfo, MapData, VehicleRow
@@ -82,6 +84,19 @@ class FleetTable(DataTable):
                     ):
                         self.update_cell(str(r.sysid), key, new)
             self._cells[r.sysid] = cells
+
+
+def main_screen(placeholder: str) -> ComposeResult:
+    """The main screen's widgets, for the console and the watcher alike: fleet table, map
+    beside the hunt panel, the one-line message area, the event log, the command line."""
+    yield FleetTable(id="fleet")
+    with Horizontal(id="middle"):
+        yield MapView(id="map")
+        yield HuntPanel(id="hunt")
+    yield Static("", id="message")
+    yield RichLog(id="log", markup=False, wrap=True, max_lines=2000)
+    yield Input(placeholder=placeholder, id="cmdline")
+    yield Footer()
 
 
 def _draw_obstacle(top: BrailleCanvas, side: BrailleCanvas, o: Obstacle, style: str) -> None:
