@@ -435,7 +435,9 @@ def _compare(args) -> int:
         raise UserError(f"--jobs must be >= 1, got {args.jobs}")
     for name in args.scenarios:
         load_scenario(find_scenario(name))  # a bad scenario fails before any run
-    mode = "inprocess" if args.inprocess else "sitl"
+    from mission.backends.contract import RunMode
+
+    mode: RunMode = "inprocess" if args.inprocess else "sitl"
     t0 = time.monotonic()
     rows = run_compare(
         args.scenarios,

@@ -42,12 +42,14 @@ from typing import Any
 
 import numpy as np
 
+from gcs.hunt.controller import ControlMode
 from mission.analysis.report import (
     COMPARE_KEYS,
     PAPER_TOTAL_LENGTH_M,
     TABLE_DIGITS,
     format_table,
 )
+from mission.backends.contract import RunMode
 
 DEFAULT_STRATEGIES = ("pso", "flocking", "sliding_mode")
 
@@ -60,8 +62,8 @@ class RunSpec:
     strategy: str
     seed: int
     out_dir: Path
-    mode: str = "inprocess"
-    control: str | None = None
+    mode: RunMode = "inprocess"
+    control: ControlMode | None = None
     plots: bool = True
 
 
@@ -75,8 +77,8 @@ def plan_runs(
     seeds: int,
     out: Path,
     *,
-    mode: str = "inprocess",
-    control: str | None = None,
+    mode: RunMode = "inprocess",
+    control: ControlMode | None = None,
     plots: bool = True,
 ) -> list[RunSpec]:
     """Every scenario x strategy x seed (seeds 1..``seeds``), in that order."""
@@ -96,7 +98,7 @@ def load_run_scenario(spec: RunSpec):
     scenario = load_scenario(find_scenario(spec.scenario)).with_overrides(
         strategy=spec.strategy, control=spec.control, seed=spec.seed
     )
-    scenario, _ = speed_policy(scenario, spec.mode, spec.control)  # type: ignore[arg-type]
+    scenario, _ = speed_policy(scenario, spec.mode, spec.control)
     return scenario
 
 
@@ -107,8 +109,8 @@ def execute_spec(spec: RunSpec) -> dict[str, Any]:
     scenario = load_run_scenario(spec)
     options = RunOptions(
         out_dir=spec.out_dir,
-        mode=spec.mode,  # type: ignore[arg-type]
-        control=spec.control,  # type: ignore[arg-type]
+        mode=spec.mode,
+        control=spec.control,
         plots=spec.plots,
         progress=False,
     )
@@ -340,8 +342,8 @@ def run_compare(
     seeds: int = 1,
     out: Path = Path("runs/compare"),
     *,
-    mode: str = "inprocess",
-    control: str | None = None,
+    mode: RunMode = "inprocess",
+    control: ControlMode | None = None,
     jobs: int | None = None,
     progress: bool = True,
     plots: bool = True,

@@ -23,6 +23,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
+from gcs.hunt.controller import ControlMode
+
 Targets = Literal["selected", "all"] | tuple[int, ...]
 
 VEHICLE_VERBS = ("arm", "disarm", "hold", "land", "rtl")
@@ -81,11 +83,18 @@ class VehicleAction:
     altitude: float | None = None  # takeoff only
 
 
+MissionCommand = Literal["start", "hunt", "quit", "help"]
+MISSION_COMMANDS: dict[str, MissionCommand] = {
+    "start": "start", "hunt": "hunt", "quit": "quit", "help": "help"
+}
+CONTROL_MODES: dict[str, ControlMode] = {"position": "position", "attitude": "attitude"}
+
+
 @dataclass(frozen=True)
 class MissionAction:
     """start / hunt / quit / help: no arguments."""
 
-    command: Literal["start", "hunt", "quit", "help"]
+    command: MissionCommand
 
 
 @dataclass(frozen=True)
@@ -95,7 +104,7 @@ class StrategyAction:
 
 @dataclass(frozen=True)
 class ControlAction:
-    mode: Literal["position", "attitude"]
+    mode: ControlMode
 
 
 @dataclass(frozen=True)
@@ -186,9 +195,9 @@ def parse(line: str, sysids: Sequence[int], strategies: Sequence[str] = ()) -> A
         if len(args) != 1:
             raise ParseError("kill: expected exactly one vehicle id (usage: kill ID)")
         return VehicleAction("kill", (_sysid(cmd, args[0], sysids),))
-    if cmd in ("start", "hunt", "quit", "help"):
+    if cmd in MISSION_COMMANDS:
         expect_none()
-        return MissionAction(cmd)  # type: ignore[arg-type]
+        return MissionAction(MISSION_COMMANDS[cmd])
     if cmd == "strategy":
         if len(args) != 1:
             names = ", ".join(strategies) or "a strategy name"
@@ -199,16 +208,17 @@ def parse(line: str, sysids: Sequence[int], strategies: Sequence[str] = ()) -> A
             )
         return StrategyAction(args[0])
     if cmd == "control":
-        if len(args) != 1 or args[0].lower() not in ("position", "attitude"):
+        mode = CONTROL_MODES.get(args[0].lower()) if len(args) == 1 else None
+        if mode is None:
             got = " ".join(args) or "nothing"
             raise ParseError(f"control: expected position or attitude, got {got!r}")
-        return ControlAction(args[0].lower())  # type: ignore[arg-type]
+        return ControlAction(mode)
     if cmd == "target":
-        xs = [_number(a) for a in args]
-        if len(xs) != 3 or any(x is None for x in xs):
+        xs = [x for x in (_number(a) for a in args) if x is not None]
+        if len(args) != 3 or len(xs) != 3:
             got = " ".join(args) or "nothing"
             raise ParseError(f"target: expected three numbers X,Y,Z in metres, got {got!r}")
-        return TargetAction((float(xs[0]), float(xs[1]), float(xs[2])))  # type: ignore[arg-type]
+        return TargetAction((xs[0], xs[1], xs[2]))
     if cmd == "detail":
         if len(args) > 1:
             raise ParseError("detail: expected at most one vehicle id (usage: detail [ID])")
