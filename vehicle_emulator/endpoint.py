@@ -11,7 +11,7 @@ import logging
 import math
 import socket
 import time
-from collections import Counter
+from collections import Counter, deque
 
 from protocol.geodesy import GeoOrigin
 from protocol.mavlink import MAVLinkMessage, mavlink
@@ -88,6 +88,7 @@ DROP_KINDS = (
     "param_refused",
 )
 PARAM_LIST_HOLDOFF_S = 5.0  # wall s: a peer's repeated PARAM_REQUEST_LIST is answered once
+PARAMS_PER_STEP = 2  # PARAM_VALUEs per 250 Hz step: a 314-entry list in 0.63 s
 PARAM_LIST_MAX_PEERS = 4  # full lists per link per holdoff, whoever asks
 # A GCS or companion says hello with a HEARTBEAT of one of these types.
 _CLIENT_TYPES = (M.MAV_TYPE_GCS, M.MAV_TYPE_ONBOARD_CONTROLLER)
@@ -134,6 +135,7 @@ class Link:
         self.signing = signing or VehicleSigning()
         self.link_id = link_id
         self.muted = False  # an injected MAVLink signal failure: nothing goes out
+        self.param_queue: deque[str] = deque()  # a PARAM_REQUEST_LIST being answered
         self.mav = M.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)
         self.mav.robust_parsing = True
         self._parser = M.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)
@@ -401,8 +403,17 @@ class MessageHandler:
             link.drop("rate_limited", f"PARAM_REQUEST_LIST again within {PARAM_LIST_HOLDOFF_S:g} s")
             return
         recent[peer] = now
-        for name in self.v.params.names():
-            link.send(self._param_value(name))
+        # Paced, as PX4 streams its list: a burst of 300 datagrams overruns a client's
+        # receive buffer (about 200 small datagrams on Linux) and the list has gaps.
+        link.param_queue.clear()
+        link.param_queue.extend(self.v.params.names())
+
+    def pump_params(self, link: Link) -> None:
+        """Send the next few PARAM_VALUEs of a list being answered (once per step)."""
+        for _ in range(PARAMS_PER_STEP):
+            if not link.param_queue:
+                return
+            link.send(self._param_value(link.param_queue.popleft()))
 
     def on_param_request_read(self, link: Link, m) -> None:
         p = self.v.params

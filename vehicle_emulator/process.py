@@ -194,6 +194,7 @@ class VehicleProcess:
         for link in self.links:
             for msg_id in link.streams.due(now):
                 link.send(self.telemetry.build(msg_id))
+            self.handler.pump_params(link)
         if self.world_link is not None:
             self.world_link.after_step(v)
 
