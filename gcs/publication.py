@@ -76,8 +76,20 @@ class StatePublisher:
         self.closed = False
         self.phase: str | None = None  # of the last status sent
         self.t = 0.0  # simulation time of the last status sent
-        self._pubs = {part: session.declare_publisher(keys.gcs_key(arena, part))
-                      for part in keys.GCS_PARTS}
+        # Status, vehicles and plan are state (the next one replaces a dropped one): zenoh
+        # may drop them under congestion. Events are a log: a lost line is lost for good,
+        # so their publisher blocks instead (they come at a few per second).
+        self._pubs = {
+            part: session.declare_publisher(
+                keys.gcs_key(arena, part),
+                congestion_control=(
+                    zenoh.CongestionControl.BLOCK
+                    if part == keys.GCS_EVENTS
+                    else zenoh.CongestionControl.DROP
+                ),
+            )
+            for part in keys.GCS_PARTS
+        }
         self._queryable = session.declare_queryable(keys.gcs_selector(arena), self._on_query)
         self._token = session.liveliness().declare_token(keys.gcs_alive_key(arena, self.ident))
         log.info("publishing the GCS state on %s (token %s)", keys.gcs_selector(arena),
