@@ -34,7 +34,7 @@ import zenoh
 
 from protocol import keys
 from protocol.payloads import Obstacle, PayloadError, TargetSample, Vec3, decode
-from protocol.zenoh_session import RejectLog
+from protocol.zenoh_session import RejectLog, undeclare_quietly
 
 log = logging.getLogger(__name__)
 
@@ -395,11 +395,7 @@ class Picture:
         return self.state.wait_until(predicate, timeout_s)
 
     def close(self) -> None:
-        for entity in self._entities:
-            try:
-                entity.undeclare()
-            except zenoh.ZError:
-                pass
+        undeclare_quietly(self._entities)
         self._entities.clear()
 
     def __enter__(self) -> Picture:

@@ -37,6 +37,7 @@ from protocol.gcs_state import (
     encode_gcs,
 )
 from protocol.payloads import PayloadError
+from protocol.zenoh_session import undeclare_quietly
 
 log = logging.getLogger(__name__)
 
@@ -194,11 +195,7 @@ class StatePublisher:
             if self.closed:
                 return
             self.closed = True
-        for entity in (self._token, self._queryable, *self._pubs.values()):
-            try:
-                entity.undeclare()  # type: ignore[attr-defined]
-            except Exception:  # noqa: BLE001 - the session may be closed already
-                log.debug("undeclaring failed", exc_info=True)
+        undeclare_quietly([self._token, self._queryable, *self._pubs.values()])
 
 
 def _encode_plan(plan: GcsPlan) -> bytes | None:

@@ -5,6 +5,8 @@
     hunt/<arena>/target/<id>              TargetSample (the perception picture)
     hunt/<arena>/obstacles/<id>           Obstacle (the perception picture)
     hunt/<arena>/truth/vehicle/<sysid>    VehicleTruth (simulation only; the GCS never reads it)
+    hunt/<arena>/truth/near/<sysid>       the truth of the vehicles that can act on <sysid>
+                                          (downwash, contact), relayed by the world process
     hunt/<arena>/alive/<role>/<id>        liveliness tokens (role: world, vehicle, gcs, ...)
     hunt/<arena>/world/control/<what>     operator commands to a simulated world
                                           (protocol.gcs_state; e.g. move_target)
@@ -80,6 +82,11 @@ def truth_key(arena: str, sysid: int) -> str:
     return f"{arena_prefix(arena)}/truth/vehicle/{sysid}"
 
 
+def near_key(arena: str, sysid: int) -> str:
+    """Where the world relays to vehicle ``sysid`` the truth of the vehicles near it."""
+    return truth_key(arena, sysid).replace("/truth/vehicle/", "/truth/near/")
+
+
 def alive_key(arena: str, role: str, ident: str | int) -> str:
     return f"{arena_prefix(arena)}/alive/{validate_chunk(role, 'role')}/{_id(ident, 'id')}"
 
@@ -143,7 +150,7 @@ class ParsedKey:
     """A concrete key of our layout, split into its parts."""
 
     arena: str
-    kind: str  # "target", "obstacles", "truth/vehicle", "alive" or "gcs"
+    kind: str  # "target", "obstacles", "truth/vehicle", "truth/near", "alive" or "gcs"
     ident: str
     role: str | None = None  # only for "alive"
 
@@ -161,8 +168,8 @@ def parse_key(key: str) -> ParsedKey | None:
     arena, rest = parts[1], parts[2:]
     if len(rest) == 2 and rest[0] in ("target", "obstacles"):
         return ParsedKey(arena, rest[0], rest[1])
-    if len(rest) == 3 and rest[0] == "truth" and rest[1] == "vehicle":
-        return ParsedKey(arena, "truth/vehicle", rest[2])
+    if len(rest) == 3 and rest[0] == "truth" and rest[1] in ("vehicle", "near"):
+        return ParsedKey(arena, f"truth/{rest[1]}", rest[2])
     if len(rest) == 2 and rest[0] == "gcs" and rest[1] in GCS_PARTS:
         return ParsedKey(arena, "gcs", rest[1])
     if len(rest) == 3 and rest[0] == "alive":

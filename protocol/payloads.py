@@ -30,6 +30,7 @@ MAX_PAYLOAD_BYTES = 64 * 1024
 SCHEMA_TARGET = "uav-hunt/target"
 SCHEMA_OBSTACLE = "uav-hunt/obstacle"
 SCHEMA_VEHICLE_TRUTH = "uav-hunt/vehicle-truth"
+SCHEMA_NEIGHBOURS = "uav-hunt/neighbours"
 
 Vec3 = tuple[float, float, float]
 Quaternion = tuple[float, float, float, float]
@@ -510,6 +511,56 @@ def json_object(data: bytes | bytearray | memoryview | str, max_bytes: int) -> d
     if not isinstance(obj, dict):
         raise PayloadError(f"expected a JSON object, got {type(obj).__name__}")
     return obj
+
+
+def encode_neighbours(t: float, sysid: int, truths: Sequence[bytes]) -> bytes:
+    """The world's relay to vehicle ``sysid`` (``keys.near_key``): the truths of the vehicles
+    near it at simulation time ``t``, each spliced in as the bytes its vehicle published
+    (already validated by the relay: no re-encoding)::
+
+        {"schema": "uav-hunt/neighbours", "v": 1, "t": 3.2, "sysid": 4,
+         "neighbours": [<VehicleTruth>, ...]}
+    """
+    head = json.dumps(
+        {
+            "schema": SCHEMA_NEIGHBOURS,
+            "v": VERSION,
+            "t": _non_negative(t, "t"),
+            "sysid": _integer(sysid, "sysid", 1, 255),
+        },
+        separators=(",", ":"),
+        allow_nan=False,
+    )
+    return head[:-1].encode() + b',"neighbours":[' + b",".join(truths) + b"]}"
+
+
+def decode_neighbours(
+    data: bytes | bytearray | memoryview | str, sysid: int
+) -> tuple[float, tuple[VehicleTruth, ...]]:
+    """(t, neighbours) of a relay meant for vehicle ``sysid``; PayloadError for anything else
+    (another vehicle's relay, a neighbour that is the vehicle itself or listed twice)."""
+    obj = json_object(data, MAX_PAYLOAD_BYTES)
+    _check_header(obj, SCHEMA_NEIGHBOURS)
+    t = _non_negative(_get(obj, "t"), "t")
+    if _integer(_get(obj, "sysid"), "sysid", 1, 255) != sysid:
+        raise PayloadError(f"neighbours of sysid {obj['sysid']}, expected {sysid}")
+    items = _get(obj, "neighbours")
+    if not isinstance(items, list):
+        raise PayloadError(f"neighbours: expected a list, got {type(items).__name__}")
+    out: list[VehicleTruth] = []
+    seen = {sysid}
+    for i, item in enumerate(items):
+        try:
+            truth = VehicleTruth.from_dict(item)
+        except PayloadError as exc:
+            raise PayloadError(f"neighbours[{i}]: {exc}") from None
+        except (TypeError, ValueError, OverflowError) as exc:
+            raise PayloadError(f"neighbours[{i}]: {exc}") from None
+        if truth.sysid in seen:
+            raise PayloadError(f"neighbours[{i}]: sysid {truth.sysid} is this vehicle or repeated")
+        seen.add(truth.sysid)
+        out.append(truth)
+    return t, tuple(out)
 
 
 def decode(data: bytes | bytearray | memoryview | str, expected: type[P] | None = None) -> P:

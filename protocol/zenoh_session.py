@@ -45,9 +45,10 @@ import json
 import logging
 import socket
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import zenoh
 
@@ -342,6 +343,22 @@ def role_config(router_config: str | Path, role: str, ident: int | None = None) 
         if (folder / name).is_file():
             return folder / name
     return None
+
+
+class _Declared(Protocol):
+    def undeclare(self) -> None: ...
+
+
+def undeclare_quietly(entities: Iterable[_Declared | None]) -> None:
+    """Undeclare publishers, subscribers, queryables and tokens, never raising (the session
+    may be closed already); None entries are skipped."""
+    for entity in entities:
+        if entity is None:
+            continue
+        try:
+            entity.undeclare()
+        except Exception:  # noqa: BLE001 - closing must not mask the real error
+            log.debug("undeclaring failed", exc_info=True)
 
 
 def close_quietly(session: zenoh.Session | None) -> None:

@@ -137,6 +137,7 @@ class StreamTable:
     def __post_init__(self) -> None:
         for msg_id, hz in self.defaults.items():
             self.intervals[msg_id] = 1.0 / hz
+        self._earliest = -math.inf  # no message is due before this (a 250 Hz fast path)
 
     def set_interval_us(self, msg_id: int, interval_us: float) -> bool:
         """MAVLink semantics: -1 stops, 0 restores the default, else microseconds."""
@@ -153,6 +154,7 @@ class StreamTable:
         else:
             return False
         self.next_due.pop(msg_id, None)
+        self._earliest = -math.inf
         return True
 
     def interval_us(self, msg_id: int) -> float:
@@ -160,7 +162,10 @@ class StreamTable:
         return -1.0 if math.isinf(iv) else iv * 1e6
 
     def due(self, now: float) -> list[int]:
+        if now < self._earliest:
+            return []
         out = []
+        earliest = math.inf
         for msg_id, iv in self.intervals.items():
             if math.isinf(iv):
                 continue
@@ -169,7 +174,10 @@ class StreamTable:
                 out.append(msg_id)
                 # Advance on a fixed grid; skip missed slots instead of bursting.
                 nxt = nd + iv
-                self.next_due[msg_id] = nxt if nxt > now else now + iv
+                nd = nxt if nxt > now else now + iv
+                self.next_due[msg_id] = nd
+            earliest = min(earliest, nd)
+        self._earliest = earliest
         return out
 
 

@@ -1,12 +1,18 @@
 """A vehicle's link to the simulated world over zenoh (simulation truth, never the GCS's).
 
-The vehicle loop calls ``publish(truth)`` at 20-50 Hz (``hunt/<arena>/truth/vehicle/<sysid>``)
-and reads ``snapshot()``: the other vehicles' latest truth (its own sysid excluded, truth
-older than ``neighbour_timeout_s`` = 1 s simulation time dropped) and the obstacles
+The vehicle loop calls ``publish(truth)`` at 25 Hz (``hunt/<arena>/truth/vehicle/<sysid>``)
+and reads ``snapshot()``: the truth of the vehicles near it, as the world process relays it
+(``hunt/<arena>/truth/near/<sysid>``, world_emulator.neighbours: only those that can act on
+this one by downwash or contact, so the traffic a vehicle reads does not grow with the swarm;
+a relay older than ``neighbour_timeout_s`` = 1 s simulation time is dropped), and the obstacles
 (``hunt/<arena>/obstacles/*``, fetched from the world's queryable at start, then followed).
 It holds the liveliness token ``hunt/<arena>/alive/vehicle/<sysid>``.
 
 Age is ``K x wall seconds since received`` (K the speed factor): no clock sync needed.
+
+The relay is not handled in a zenoh callback: it waits in a small ring channel that
+``snapshot()`` drains on the vehicle's own thread, decoding only the newest (no zenoh thread
+competes with the 250 Hz loop for the GIL).
 
 Without zenoh (``session=None``, or ``WorldLink.open`` failing to reach the router) the link
 is inert: it says so once in the log, ``publish`` does nothing, ``snapshot`` is empty with
@@ -26,7 +32,14 @@ import numpy as np
 import zenoh
 
 from protocol import keys
-from protocol.payloads import Obstacle, PayloadError, VehicleTruth, decode, encode
+from protocol.payloads import (
+    Obstacle,
+    PayloadError,
+    VehicleTruth,
+    decode,
+    decode_neighbours,
+    encode,
+)
 from protocol.zenoh_session import (
     RejectLog,
     ZenohConfigError,
@@ -34,17 +47,20 @@ from protocol.zenoh_session import (
     ZenohUnavailable,
     close_quietly,
     open_session,
+    undeclare_quietly,
 )
 
 log = logging.getLogger(__name__)
 
 NEIGHBOUR_TIMEOUT_S = 1.0
 QUERY_TIMEOUT_S = 1.0
+NEAR_QUEUE = 8  # relays held between two drains (the newest is the one used)
 
 
 @dataclass(frozen=True)
 class WorldView:
-    """What a vehicle knows of the world at one instant. Neighbours sorted by sysid."""
+    """What a vehicle knows of the world at one instant: the neighbours near it (sorted by
+    sysid) and the obstacles."""
 
     available: bool
     neighbours: tuple[VehicleTruth, ...] = ()
@@ -84,6 +100,7 @@ class WorldLink:
             raise ValueError(f"speed factor must be > 0, got {speed_factor}")
         self.arena = keys.validate_arena(arena)
         self._own_key = keys.truth_key(arena, sysid)
+        self._near_key = keys.near_key(arena, sysid)
         self.sysid = sysid
         self.speed_factor = float(speed_factor)
         self.neighbour_timeout_s = float(neighbour_timeout_s)
@@ -91,12 +108,13 @@ class WorldLink:
         self._session = session
         self._owns_session = owns_session
         self._lock = threading.Lock()
-        self._neighbours: dict[int, tuple[float, VehicleTruth]] = {}
+        self._near: tuple[float, tuple[VehicleTruth, ...]] | None = None  # (received, truths)
         self._obstacles: dict[str, Obstacle] = {}
         self._rejects = RejectLog(log)
         self._publish_failed = False
         self._entities: list = []
         self._publisher = None
+        self._near_queue: zenoh.Subscriber | None = None
         self.initial_query_done = threading.Event()
         if session is None:
             log.warning(
@@ -108,9 +126,10 @@ class WorldLink:
             return
         self._publisher = session.declare_publisher(self._own_key)
         self._entities.append(self._publisher)
-        self._entities.append(
-            session.declare_subscriber(keys.truth_selector(arena), self._on_truth)
+        self._near_queue = session.declare_subscriber(
+            self._near_key, zenoh.handlers.RingChannel(NEAR_QUEUE)
         )
+        self._entities.append(self._near_queue)
         self._entities.append(
             session.declare_subscriber(keys.obstacles_selector(arena), self._on_obstacle)
         )
@@ -151,34 +170,32 @@ class WorldLink:
     def rejected(self) -> int:
         return self._rejects.count
 
-    # zenoh threads -------------------------------------------------------------------------
+    # zenoh threads (obstacles) and the drained truth queue ------------------------------------
 
-    def _on_truth(self, sample: zenoh.Sample) -> None:
-        key = str(sample.key_expr)
-        try:
-            parsed = keys.parse_key(key)
-            if parsed is None or parsed.kind != "truth/vehicle":
-                self._rejects.reject(key, "not a vehicle truth key")
-                return
-            if key == self._own_key:
-                return
-            if sample.kind == zenoh.SampleKind.DELETE:
-                with self._lock:
-                    self._neighbours = {
-                        s: v for s, v in self._neighbours.items() if str(s) != parsed.ident
-                    }
-                return
-            truth = decode(sample.payload.to_bytes(), VehicleTruth)
-            if str(truth.sysid) != parsed.ident:
-                raise PayloadError(f"sysid {truth.sysid} does not match the key")
-        except PayloadError as exc:
-            self._rejects.reject(key, exc)
+    def _drain_near(self) -> None:
+        """Take the newest queued relay of the neighbours, if any."""
+        queue = self._near_queue
+        if queue is None:
             return
-        except Exception:  # noqa: BLE001 - never let a bad sample kill zenoh's thread
-            log.exception("world link: unexpected error handling %s", key)
+        newest = None
+        try:
+            while (sample := queue.try_recv()) is not None:
+                newest = sample
+        except zenoh.ZError:  # the subscriber was undeclared (closing)
+            return
+        if newest is None:
+            return
+        if newest.kind == zenoh.SampleKind.DELETE:
+            with self._lock:
+                self._near = None
+            return
+        try:
+            _, truths = decode_neighbours(newest.payload.to_bytes(), self.sysid)
+        except PayloadError as exc:
+            self._rejects.reject(self._near_key, exc)
             return
         with self._lock:
-            self._neighbours[truth.sysid] = (self._clock(), truth)
+            self._near = (self._clock(), truths)
 
     def _take_obstacle(self, key: str, payload: bytes | None, *, from_query: bool) -> None:
         parsed = keys.parse_key(key)
@@ -238,25 +255,22 @@ class WorldLink:
         """The fresh neighbours and the current obstacles."""
         if self._session is None:
             return WorldView(available=False)
+        self._drain_near()
         now = self._clock()
         horizon = self.neighbour_timeout_s / self.speed_factor
         with self._lock:
-            fresh = tuple(
-                truth
-                for _, (received, truth) in sorted(self._neighbours.items())
-                if now - received <= horizon
-            )
+            near = self._near
+            fresh: tuple[VehicleTruth, ...] = ()
+            if near is not None and now - near[0] <= horizon:
+                fresh = tuple(sorted(near[1], key=lambda n: n.sysid))
             obstacles = tuple(o for _, o in sorted(self._obstacles.items()))
         return WorldView(available=True, neighbours=fresh, obstacles=obstacles)
 
     def close(self) -> None:
-        for entity in self._entities:
-            try:
-                entity.undeclare()
-            except zenoh.ZError:
-                pass
+        undeclare_quietly(self._entities)
         self._entities.clear()
         self._publisher = None
+        self._near_queue = None
         if self._owns_session:
             close_quietly(self._session)
 

@@ -8,8 +8,10 @@
   simulation seconds (default 0.5 s), and moving ones every tick;
 - answers queries on ``hunt/<arena>/obstacles/*`` with the current obstacles (late joiners);
 - holds the liveliness token ``hunt/<arena>/alive/world/0``;
-- listens to ``hunt/<arena>/truth/vehicle/*`` for the hunters an evasive target flees
-  (truth older than 1 s simulation time is ignored);
+- reads ``hunt/<arena>/truth/vehicle/*`` and relays to each vehicle, every tick, the truth
+  of the vehicles near it (``hunt/<arena>/truth/near/<sysid>``, world_emulator.neighbours:
+  downwash and contact without N x N traffic); the same truth gives the hunters an evasive
+  target flees (truth older than 1 s simulation time is ignored);
 - is paced by the speed factor ``--speed K`` (simulation seconds = K x wall seconds);
 - runs until SIGTERM or SIGINT, then undeclares everything and closes its session.
 
@@ -37,7 +39,7 @@ import zenoh
 from protocol import keys
 from protocol.constants import WORLD_RATE_HZ, check_speed_factor
 from protocol.gcs_state import decode_move_target
-from protocol.payloads import Obstacle, PayloadError, TargetSample, VehicleTruth, decode, encode
+from protocol.payloads import Obstacle, PayloadError, TargetSample, encode
 from protocol.zenoh_session import (
     RejectLog,
     ZenohConfigError,
@@ -46,7 +48,9 @@ from protocol.zenoh_session import (
     add_zenoh_arguments,
     close_quietly,
     open_session,
+    undeclare_quietly,
 )
+from world_emulator.neighbours import NeighbourRelay
 from world_emulator.schema import parse_world
 from world_emulator.world import StaticTarget, TargetState, WorldDescription, WorldError
 
@@ -54,7 +58,6 @@ log = logging.getLogger("world_emulator.process" if __name__ == "__main__" else 
 
 PROG = "uav-hunt world"
 OBSTACLE_PERIOD_S = 0.5
-HUNTER_TIMEOUT_S = 1.0
 WORLD_ID = "0"
 
 
@@ -84,7 +87,6 @@ class WorldRunner:
         self._clock = clock
         self._session = session
         self._lock = threading.Lock()
-        self._hunters: dict[int, tuple[float, np.ndarray]] = {}  # sysid -> (wall, position)
         self._rejects = RejectLog(log)
         self._obstacles: tuple[Obstacle, ...] = world.obstacles_at(0.0)
         self._target: TargetState = world.target.start()
@@ -97,9 +99,7 @@ class WorldRunner:
         self._queryable = session.declare_queryable(
             keys.obstacles_selector(arena), self._on_query, complete=True
         )
-        self._truth_sub = None
-        if not isinstance(world.target, StaticTarget):
-            self._truth_sub = session.declare_subscriber(keys.truth_selector(arena), self._on_truth)
+        self.relay = NeighbourRelay(session, arena, speed_factor=speed_factor, clock=clock)
         self._token = session.liveliness().declare_token(keys.alive_key(arena, "world", WORLD_ID))
         self._control_sub = session.declare_subscriber(
             keys.world_control_key(arena, keys.WORLD_CONTROL_MOVE_TARGET), self._on_move_target
@@ -132,34 +132,13 @@ class WorldRunner:
             self.world = dataclasses.replace(self.world, target=StaticTarget(move.position))
         log.info("target moved to %s by the operator", move.position)
 
-    def _on_truth(self, sample: zenoh.Sample) -> None:
-        key = str(sample.key_expr)
-        if sample.kind == zenoh.SampleKind.DELETE:
-            return
-        try:
-            truth = decode(sample.payload.to_bytes(), VehicleTruth)
-            parsed = keys.parse_key(key)
-            if parsed is None or parsed.ident != str(truth.sysid):
-                raise PayloadError(f"sysid {truth.sysid} does not match the key")
-        except PayloadError as exc:
-            self._rejects.reject(key, exc)
-            return
-        with self._lock:
-            self._hunters[truth.sysid] = (self._clock(), np.asarray(truth.position))
-
     # the loop ------------------------------------------------------------------------------
-
-    def hunters(self) -> np.ndarray:
-        """Positions (N, 3) of the hunters heard from within the last second (simulation)."""
-        now = self._clock()
-        horizon = HUNTER_TIMEOUT_S / self.speed_factor
-        with self._lock:
-            fresh = [p for wall, p in self._hunters.values() if now - wall <= horizon]
-        return np.asarray(fresh, dtype=float).reshape(-1, 3)
 
     def tick(self, t: float) -> None:
         """Advance the world to simulation time t and publish what changed."""
-        self._target = self.world.target.advance(self._target, t, self.hunters())
+        fresh = self.relay.tick(t)
+        hunters = np.asarray([truth.position for truth in fresh.values()], dtype=float)
+        self._target = self.world.target.advance(self._target, t, hunters.reshape(-1, 3))
         state = self._target
         self._target_pub.put(
             encode(TargetSample(t, self.world.target_id, state.position, state.velocity))
@@ -198,20 +177,16 @@ class WorldRunner:
                 break
 
     def close(self) -> None:
-        for entity in (
-            self._control_sub,
-            self._token,
-            self._truth_sub,
-            self._queryable,
-            self._target_pub,
-            *self._obstacle_pubs.values(),
-        ):
-            if entity is None:
-                continue
-            try:
-                entity.undeclare()
-            except zenoh.ZError:
-                pass
+        undeclare_quietly(
+            [
+                self._control_sub,
+                self._token,
+                self._queryable,
+                self._target_pub,
+                *self._obstacle_pubs.values(),
+            ]
+        )
+        self.relay.close()
 
 
 def load_world_file(path: str | Path) -> WorldDescription:

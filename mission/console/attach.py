@@ -30,7 +30,13 @@ from mission.console.widgets import FleetTable, HuntPanel, MapView, main_screen
 from protocol import keys
 from protocol.gcs_state import FleetStatus, GcsEvent, GcsEvents, GcsPlan, GcsStatus, decode_gcs
 from protocol.payloads import PayloadError
-from protocol.zenoh_session import RejectLog, ZenohOptions, close_quietly, open_session
+from protocol.zenoh_session import (
+    RejectLog,
+    ZenohOptions,
+    close_quietly,
+    open_session,
+    undeclare_quietly,
+)
 
 log = logging.getLogger(__name__)
 
@@ -163,11 +169,7 @@ class GcsWatcher:
         return state
 
     def close(self) -> None:
-        for entity in self._entities:
-            try:
-                entity.undeclare()
-            except Exception:  # noqa: BLE001 - the session may be closed already
-                log.debug("undeclaring failed", exc_info=True)
+        undeclare_quietly(self._entities)
 
 
 def discover_arenas(session: zenoh.Session, timeout_s: float = DISCOVER_TIMEOUT_S) -> list[str]:

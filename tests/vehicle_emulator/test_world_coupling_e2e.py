@@ -72,6 +72,22 @@ def truth(zenoh_router, arena):
     log.close()
 
 
+STATIC_WORLD = {
+    "bounds": {"lower": [-10, -10, 0], "upper": [10, 10, 12]},
+    "target": {"motion": "static", "position": [0, 0, 8]},
+}
+
+
+def start_world(processes, zenoh_router, arena, tmp_path, world=STATIC_WORLD):
+    """The world process: target, obstacles, and the relay of each vehicle's neighbours."""
+    path = tmp_path / "world.json"
+    path.write_text(json.dumps(world))
+    processes.start(
+        "-m", "world_emulator.process", "--arena", arena, "--world-file", str(path),
+        "--speed", str(SPEED), "--zenoh-connect", zenoh_router, "--log-level", "WARNING",
+    )
+
+
 def start_vehicle(processes, zenoh_router, arena, instance, home):
     processes.vehicle(
         instance, SPEED, home, None, "--arena", arena, "--zenoh-connect", zenoh_router
@@ -104,7 +120,8 @@ def settle(truth: TruthLog, sysid: int, seconds: float) -> VehicleTruth:
     return truth.wait(sysid, lambda t: t.t >= t0 + seconds, timeout=seconds / SPEED * 3 + 10)
 
 
-def test_downwash_below_a_hovering_vehicle(processes, zenoh_router, arena, truth):
+def test_downwash_below_a_hovering_vehicle(processes, zenoh_router, arena, truth, tmp_path):
+    start_world(processes, zenoh_router, arena, tmp_path)
     upper = start_vehicle(processes, zenoh_router, arena, 0, (0.0, 0.0))
     lower = start_vehicle(processes, zenoh_router, arena, 1, (3.0, 0.0))
     try:
@@ -144,22 +161,7 @@ def test_cylinder_collision_reported_and_near_pass_is_not(
             {"id": "pillar", "kind": "cylinder", "centre": [2.5, 2.5], "radius": 0.5, "height": 10}
         ],
     }
-    path = tmp_path / "world.json"
-    path.write_text(json.dumps(world))
-    processes.start(
-        "-m",
-        "world_emulator.process",
-        "--arena",
-        arena,
-        "--world-file",
-        str(path),
-        "--speed",
-        str(SPEED),
-        "--zenoh-connect",
-        zenoh_router,
-        "--log-level",
-        "WARNING",
-    )
+    start_world(processes, zenoh_router, arena, tmp_path, world)
     hit = start_vehicle(processes, zenoh_router, arena, 0, (0.0, 0.0))
     near = start_vehicle(processes, zenoh_router, arena, 1, (0.0, 4.0))
     try:

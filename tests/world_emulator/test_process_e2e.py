@@ -26,7 +26,14 @@ import zenoh
 
 from gcs.picture import Picture, PictureState
 from protocol import keys
-from protocol.payloads import Obstacle, TargetSample, VehicleTruth, decode, encode
+from protocol.payloads import (
+    Obstacle,
+    TargetSample,
+    VehicleTruth,
+    decode,
+    encode,
+    encode_neighbours,
+)
 from protocol.zenoh_session import (
     ZenohConfigError,
     ZenohOptions,
@@ -39,6 +46,7 @@ from protocol.zenoh_session import (
 )
 from vehicle_emulator.world_link import WorldLink
 from world_emulator import process as world_process
+from world_emulator.neighbours import NeighbourRelay
 
 pytestmark = pytest.mark.timeout(60)
 
@@ -262,30 +270,62 @@ GARBAGE = [
 def test_malformed_payloads_are_ignored_and_the_last_good_value_kept(client, arena, caplog):
     publisher, reader = client(), client()
     picture = Picture(reader, arena)
+    relay = NeighbourRelay(client(), arena)  # the world process's relay, run here
     link = WorldLink(client(), arena, sysid=2)
     target = TargetSample(1.5, "0", (1.0, 2.0, 3.0), (0.1, 0.0, 0.0))
     pillar = Obstacle.cylinder("pillar", 2.5, 2.5, 0.5, 10.0)
     truth = VehicleTruth(1.5, 1, (0.0, 0.0, 2.0), armed=True, thrust_n=9.8)
+    below = VehicleTruth(1.5, 2, (0.0, 0.0, 1.0))  # the link's own vehicle, under sysid 1
+    truth_key, near_key = keys.truth_key(arena, 1), keys.near_key(arena, 2)
     good = {
         keys.target_key(arena, "0"): encode(target),
         keys.obstacle_key(arena, "pillar"): encode(pillar),
-        keys.truth_key(arena, 1): encode(truth),
+        truth_key: encode(truth),
     }
 
     def all_good() -> bool:
         for key, payload in good.items():
             publisher.put(key, payload)
+        link.publish(below)
+        relay.tick(1.5)
         s = picture.snapshot()
         return bool(s.target() and s.obstacle("pillar") and link.snapshot().neighbours)
 
     assert wait_for(all_good, 5.0, interval_s=0.05)
     caplog.set_level(logging.WARNING)
+
+    # Relay and link decode only a key's newest sample when they drain (a superseded one is
+    # never looked at), so each bad sample is drained before the next is sent.
+    def rejected_by(reader_, key: str, payload: bytes) -> bool:
+        before = reader_.rejected
+        publisher.put(key, payload)
+
+        def counted() -> bool:
+            relay.tick(2.0) if reader_ is relay else link.snapshot()
+            return reader_.rejected > before
+
+        return bool(wait_for(counted, 5.0))
+
     for key in good:
         for junk in GARBAGE:
-            publisher.put(key, junk)
+            if key == truth_key:
+                assert rejected_by(relay, key, junk), junk
+            else:
+                publisher.put(key, junk)
     # a payload whose id disagrees with its key is rejected too
     publisher.put(keys.target_key(arena, "0"), encode(TargetSample(2.0, "other", (9, 9, 9))))
-    publisher.put(keys.truth_key(arena, 1), encode(VehicleTruth(2.0, 5, (9, 9, 9))))
+    assert rejected_by(relay, truth_key, encode(VehicleTruth(2.0, 5, (9, 9, 9))))
+    # a rogue relay to the link: junk, another vehicle's list, the vehicle listed as its own
+    # neighbour
+    rogue = [
+        *GARBAGE,
+        encode_neighbours(2.0, 3, [encode(truth)]),
+        encode_neighbours(2.0, 2, [encode(below)]),
+        encode_neighbours(2.0, 2, [encode(truth), encode(truth)]),
+    ]
+    for junk in rogue:
+        assert rejected_by(link, near_key, junk), junk
+    assert link.rejected == len(rogue) + len(GARBAGE)  # and the bad obstacles
 
     # The same good target sample heard again (all_good repeats it) is refused as not
     # newer, and counted apart: the malformed ones are the rest.
@@ -297,18 +337,19 @@ def test_malformed_payloads_are_ignored_and_the_last_good_value_kept(client, are
     assert snap.rejected - picture.state.implausible == expected
     assert snap.target().sample == target
     assert snap.obstacle("pillar").obstacle == pillar
-    assert wait_for(lambda: link.rejected >= 2 * len(GARBAGE) + 1, 5.0)
-    (neighbour,) = link.snapshot().neighbours
-    assert neighbour == truth
+    assert relay.rejected == len(GARBAGE) + 1
+    relay.tick(2.5)  # the relay kept the last good truth, and the link takes it again
+    assert wait_for(lambda: link.snapshot().neighbours == (truth,), 5.0)
     assert link.snapshot().obstacles == (pillar,)
     warned = {r.getMessage().split(":")[0] for r in caplog.records if r.levelno == logging.WARNING}
-    assert {f"ignoring payload on {k}" for k in good} <= warned
+    assert {f"ignoring payload on {k}" for k in (*good, near_key)} <= warned
     # rate-limited: one warning per key, not one per bad payload
     picture_warnings = [
         r for r in caplog.records if r.name == "gcs.picture" and r.levelno == logging.WARNING
     ]
     assert len(picture_warnings) == 2
     link.close()
+    relay.close()
     picture.close()
 
 
@@ -442,28 +483,36 @@ def test_vehicle_link_without_zenoh_is_inert_and_says_so_once(caplog):
     link.close()
 
 
-def test_vehicle_links_see_each_other_but_not_themselves(client, arena):
+def test_vehicle_links_see_each_other_through_the_relay_but_not_themselves(client, arena):
+    relay = NeighbourRelay(client(), arena)
     a = WorldLink(client(), arena, 1, neighbour_timeout_s=0.3)
     b = WorldLink(client(), arena, 2, neighbour_timeout_s=0.3)
+    far = WorldLink(client(), arena, 3, neighbour_timeout_s=0.3)
     truth_a = VehicleTruth(1.0, 1, (0.0, 0.0, 3.0), thrust_n=9.8, armed=True)
     truth_b = VehicleTruth(1.0, 2, (0.0, 0.0, 2.0), thrust_n=9.8, armed=True)
+    truth_far = VehicleTruth(1.0, 3, (9.0, 0.0, 3.0), thrust_n=9.8, armed=True)
 
     def exchanged() -> bool:
         a.publish(truth_a)
         b.publish(truth_b)
+        far.publish(truth_far)
+        relay.tick(1.0)
         return bool(a.snapshot().neighbours and b.snapshot().neighbours)
 
     assert wait_for(exchanged, 5.0, interval_s=0.05)
-    assert a.snapshot().neighbours == (truth_b,)
+    assert a.snapshot().neighbours == (truth_b,)  # contact reach: 1 m apart
     assert b.snapshot().neighbours == (truth_a,)
+    assert far.snapshot().neighbours == ()  # 9 m away from both: nobody near
+    assert set(relay.fresh()) == {1, 2, 3}
     np.testing.assert_array_equal(b.snapshot().neighbour_positions(), [[0.0, 0.0, 3.0]])
     np.testing.assert_array_equal(b.snapshot().neighbour_thrusts(), [9.8])
     with pytest.raises(ValueError):
         a.publish(truth_b)
-    # a neighbour that goes quiet is dropped after the timeout
+    # with no relay heard for the timeout, the neighbours are dropped
     assert wait_for(lambda: not b.snapshot().neighbours, 2.0)
-    a.close()
-    b.close()
+    for link in (a, b, far):
+        link.close()
+    relay.close()
 
 
 def test_world_command_line_errors_exit_2_with_one_message(tmp_path, capsys):
