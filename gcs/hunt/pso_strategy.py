@@ -142,6 +142,11 @@ OBSTACLE_VELOCITY_WINDOW_S = 0.5  # centre differences over about this long esti
 MOVING_SPEED = 0.02  # m/s: slower obstacles count as static
 CHECK_STEP_S = 0.1  # the space-time feasibility check samples the trajectory this often
 CHECK_HOLD_S = 1.0  # ... and the vertex this long after arrival
+# ... at most this often (simulation s): the check looks ahead over the whole rest of every
+# trajectory against the obstacles' predicted motion, so a look 0.2 s later misses nothing it
+# could act on, and checking 20 hunters at every 20 Hz tick cost the GCS loop a third of a
+# core (swarm20 in SITL)
+CHECK_INTERVAL_S = 0.2
 SWEEP_MAX_S = 6.0  # the swept volumes look at most this far ahead
 
 
@@ -199,6 +204,7 @@ class PSOStrategy:
         self._obs_shapes: tuple[Obstacle, ...] | None = None
         self._obs_history: list[tuple[float, np.ndarray]] = []
         self._obs_velocity = np.zeros((0, 3))
+        self._checked_at = -np.inf
 
     @property
     def plan(self) -> HuntPlan | None:
@@ -317,7 +323,13 @@ class PSOStrategy:
         out = np.zeros(n, dtype=bool)
         if t - plan.time < self.config.replan_interval:
             return out
-        check = bool(obstacles) and (self._moving() or plan.obstacles != obstacles)
+        check = (
+            bool(obstacles)
+            and (self._moving() or plan.obstacles != obstacles)
+            and t - self._checked_at >= CHECK_INTERVAL_S
+        )
+        if check:
+            self._checked_at = t
         for i in range(n):
             traj = plan.trajectories[i]
             tau = t - plan.start(i)
