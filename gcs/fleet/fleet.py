@@ -216,6 +216,11 @@ class Fleet:
     def states(self) -> dict[int, VehicleState]:
         return {sysid: h.state for sysid, h in self._handles.items()}
 
+    @property
+    def clocks(self) -> dict[int, tuple[bool, float | None]]:
+        """Each vehicle's (connected, time since boot): ``VehicleHandle.clock``."""
+        return {sysid: h.clock for sysid, h in self._handles.items()}
+
     def events(self, maxsize: int = 1000) -> EventSubscription:
         """Subscribe: an async iterator of the events published from now on."""
         return self._bus.subscribe(maxsize)

@@ -162,6 +162,12 @@ class VehicleHandle:
             message_age_s=None if msg_age is None else self._clock.sim(msg_age),
         )
 
+    @property
+    def clock(self) -> tuple[bool, float | None]:
+        """(connected, the vehicle's latest time since boot in s): what a clock that follows
+        the vehicles reads many times a tick, without building the whole ``state``."""
+        return self._watch.connected, self._tracker.vehicle_time_s
+
     def _on_message(self, msg: MAVLinkMessage) -> None:
         now = self._loop.time() if self._loop is not None else 0.0
         self._watch.traffic(now)

@@ -249,9 +249,8 @@ class MavlinkBackend:
 
     def _vehicle_clock(self) -> float | None:
         steady, joining = [], []
-        for sysid, st in self.fleet.states.items():
-            vt = st.vehicle_time_s
-            linked = st.connected and vt is not None
+        for sysid, (connected, vt) in self.fleet.clocks.items():
+            linked = connected and vt is not None
             if vt is not None and linked:
                 if self._linked.get(sysid, False):
                     steady.append(vt - self._offsets[sysid])
@@ -268,8 +267,7 @@ class MavlinkBackend:
 
     def _slowest(self) -> VehicleHandle | None:
         best, best_t = None, None
-        for sysid, st in self.fleet.states.items():
-            vt = st.vehicle_time_s
+        for sysid, (_, vt) in self.fleet.clocks.items():
             if self._linked.get(sysid) and vt is not None:
                 t = vt - self._offsets[sysid]
                 if best_t is None or t < best_t:
@@ -356,7 +354,7 @@ class MavlinkBackend:
         return out
 
     def linked(self) -> dict[int, bool]:
-        return {s: st.connected for s, st in self.fleet.states.items()}
+        return {s: connected for s, (connected, _) in self.fleet.clocks.items()}
 
     def vehicle_status(self) -> dict[int, VehicleStatus]:
         out = {}

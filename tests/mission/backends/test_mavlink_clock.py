@@ -27,6 +27,10 @@ class StandInFleet:
             s: SimpleNamespace(connected=True, vehicle_time_s=t) for s, t in times.items()
         }
 
+    @property
+    def clocks(self) -> dict[int, tuple[bool, float | None]]:
+        return {s: (st.connected, st.vehicle_time_s) for s, st in self.states.items()}
+
     def events(self) -> _NoEvents:
         return _NoEvents()
 
