@@ -285,8 +285,10 @@ class ConsoleSession:
     def _update_phase(self) -> None:
         assert self.backend is not None
         if self.landing:
+            # a lost vehicle cannot be landed from here: its row says LOST, and the landing
+            # is over when every vehicle the GCS still hears has disarmed
             status = self.backend.vehicle_status().values()
-            if not any(st.armed for st in status):
+            if not any(st.armed for st in status if st.linked):
                 self.landing = False
                 self._set_phase("landed")
             else:

@@ -364,7 +364,8 @@ def main_screen(placeholder: str) -> ComposeResult:
         yield HuntPanel(id="hunt")
     yield Static("", id="message")
     yield RichLog(id="log", markup=False, wrap=True, max_lines=2000)
-    yield Input(placeholder=placeholder, id="cmdline")
+    # no select-on-focus: a command the palette typed in must not vanish at the first key
+    yield Input(placeholder=placeholder, id="cmdline", select_on_focus=False)
     yield Footer()
 
 

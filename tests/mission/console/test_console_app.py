@@ -157,3 +157,29 @@ async def test_hunt_from_the_air_with_another_strategy(tmp_path):
                        and app.last_view.hunt.phase == "captured", 60, "captured, shown")
         assert app.last_view.hunt.strategy == "sliding_mode"
         assert app.last_view.hunt.within == 4
+
+
+async def test_command_palette_offers_the_commands_and_prefills_the_command_line(tmp_path):
+    app = inprocess_app(tmp_path, idle_speed=2.0)
+    async with app.run_test(size=SIZE) as pilot:
+        await wait_for(pilot, app.ready.is_set, 10, "the backend")
+        await pilot.press("ctrl+p")
+        await wait_for(pilot, lambda: type(app.screen).__name__ == "CommandPalette", 10)
+        await pilot.press(*"arm all")
+        await pilot.pause(0.5)  # the palette searches in a worker
+        await pilot.press("enter")
+        # `arm` takes arguments: the command line opens with the command typed
+        await wait_for(pilot, lambda: app.command_input.has_focus, 10, "the command line")
+        assert app.command_input.value == "arm "
+        await pilot.press(*"all", "enter")
+        try:
+            await wait_for(pilot, lambda: sum("arm -> ACCEPTED" in x for x in log_lines(app))
+                           == 4, 10, "four vehicles armed")
+        except AssertionError:
+            raise AssertionError(log_lines(app)) from None
+        assert [_cell(app, s, "armed") for s in (1, 2, 3, 4)] == ["yes"] * 4
+        await type_command(pilot, "disarm all")
+        await wait_for(pilot, lambda: all(_cell(app, s, "armed") == "no" for s in (1, 2, 3, 4)),
+                       10, "disarmed")
+        await type_command(pilot, "quit")
+        await wait_for(pilot, lambda: app.session.closed, 30, "closed")

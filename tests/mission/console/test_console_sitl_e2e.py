@@ -1,12 +1,16 @@
 """The console against real vehicle processes (SITL: router, world and one emulated PX4 per
-hunter over MAVLink/UDP and zenoh on 127.0.0.1): `start` flies fig5 to capture, `land all`
-lands them disarmed, `target` moves the world's target, quitting leaves no process behind
+hunter over MAVLink/UDP and zenoh on 127.0.0.1): `start` flies fig5 to capture, a vehicle
+killed mid-hunt is shown lost within 3.5 s while the others capture, `land all` lands them
+disarmed, `target` moves the world's target, quitting leaves no process behind
 and writes the run folder. The console's ground station runs in a process of its own (the
 console shows what it publishes)."""
 
 from __future__ import annotations
 
 import json
+import os
+import signal
+import time
 from pathlib import Path
 
 import pytest
@@ -28,6 +32,16 @@ def _alive(pid: int) -> bool:
     return state not in ("Z", "X")  # a zombie is gone, only not yet reaped
 
 
+def _vehicle_pid(pids: tuple[int, ...], instance: int) -> int:
+    for pid in pids:
+        argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+        if b"vehicle_emulator" in argv and argv[argv.index(b"--instance") + 1] == str(
+            instance
+        ).encode():
+            return pid
+    raise AssertionError(f"no vehicle process of instance {instance} among {pids}")
+
+
 async def test_sitl_console_start_captures_fig5_then_land_all(tmp_path):
     scenario = load_scenario(find_scenario("fig5"))  # speed 4, as the scenario has
     app = ConsoleApp(scenario, RunOptions(out_dir=tmp_path, mode="sitl", plots=False))
@@ -46,12 +60,20 @@ async def test_sitl_console_start_captures_fig5_then_land_all(tmp_path):
         assert {r.mode for r in app.last_view.rows} == {"Hold"}
 
         await type_command(pilot, "start")
+        await wait_for(pilot, lambda: app.last_view.hunt.phase == "hunt", 120, "hunting")
+        # vehicle 4's process dies mid-hunt: its row says lost within 3.5 s (wall), the
+        # other three hunt on and capture
+        os.kill(_vehicle_pid(children, 3), signal.SIGKILL)
+        killed = time.monotonic()
+        await wait_for(pilot, lambda: str(app.query_one(FleetTable).get_cell("4", "link"))
+                       == "LOST", 10, "vehicle 4 lost")
+        assert time.monotonic() - killed < 3.5
         await wait_for(pilot, lambda: gcs.status.phase == "captured" and not gcs.status.busy
                        and app.last_view.hunt.phase == "captured", 150, "captured, shown")
         view = app.last_view
-        assert view.hunt.within == 4, view.hunt
+        assert view.hunt.within == 3, view.hunt
         assert view.hunt.captured_in_s is not None and view.hunt.captured_in_s < 40.0
-        assert 20.0 < view.hunt.path_m < 45.0
+        assert 14.0 < view.hunt.path_m < 40.0  # three hunters: 3/4 of the 24 m bound and up
         assert any("captured in" in x for x in log_lines(app))
 
         await type_command(pilot, "land all")
@@ -59,8 +81,9 @@ async def test_sitl_console_start_captures_fig5_then_land_all(tmp_path):
                        and app.last_view.hunt.phase == "landed", 90, "landed, shown")
         await pilot.pause(0.3)
         table = app.query_one(FleetTable)
-        assert [str(table.get_cell(str(s), "armed")) for s in (1, 2, 3, 4)] == ["no"] * 4
-        assert sum("land -> ACCEPTED" in x for x in log_lines(app)) == 4
+        assert [str(table.get_cell(str(s), "armed")) for s in (1, 2, 3)] == ["no"] * 3
+        assert sum("land -> ACCEPTED" in x for x in log_lines(app)) == 3
+        assert any(" v4 " in x and "lost" in x for x in log_lines(app)), log_lines(app)
 
         # the simulated world moves its static target on the operator's word (over zenoh)
         await type_command(pilot, "target 1,2,7")
@@ -69,6 +92,9 @@ async def test_sitl_console_start_captures_fig5_then_land_all(tmp_path):
                                                       strict=True)) < 1e-6, 10, "target moved")
 
         await type_command(pilot, "quit")
+        # vehicle 4 was last heard armed in the air: quitting asks; leave it (it is dead)
+        await wait_for(pilot, lambda: type(app.screen).__name__ == "QuitScreen", 10)
+        await pilot.press("v")
         await wait_for(pilot, lambda: gcs.status.closed, 60, "closed")
     assert gcs.proc.returncode == 0
     assert not any(_alive(p) for p in children), "a process was left behind"
