@@ -97,7 +97,11 @@ class PSOStrategyConfig:
     # Tracking (module docstring): the time law's jerk window (TrajectoryLimits.jerk_time_s),
     # how far ahead the acceleration feed-forward is sampled (the vehicle's tilt lag), and
     # the vehicle model the controller turns it into commands with (None: as planned).
-    jerk_time_s: float = field(default=0.3, metadata={"ge": 0.0})
+    # 0.7 s (was 0.3): on Figs. 4-7 in-process every figure flew shorter (length / bound
+    # 1.011 / 1.023 / 1.037 / 1.031 -> 0.983 / 1.018 / 1.034 / 1.026 in position control,
+    # 1.024 / 1.028 / 1.045 / 1.030 -> 1.021 / 1.022 / 1.038 / 1.026 in attitude control) and
+    # 12-30 % smoother (RMS jerk), for 0.2 s more to capture on Figs. 5-7 (0.3 s less on 4)
+    jerk_time_s: float = field(default=0.7, metadata={"ge": 0.0})
     feedforward_lead_s: float = field(default=0.1, metadata={"ge": 0.0})
     feedforward: VehicleFeedForward | None = field(default_factory=VehicleFeedForward)
     # After arrival: extra position gain (1/s) on top of the vehicle's (MPC_XY_P 0.95) as a

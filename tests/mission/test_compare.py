@@ -75,7 +75,10 @@ def test_compare_writes_the_three_files_with_exactly_the_keys(compared):
         assert set(r) == EXPECTED_KEYS and tuple(r) == COMPARE_KEYS
         assert r["runs"] == 2 and r["captured"] == 2 and r["collisions"] == 0
         assert r["capture_time_s_mean"] > r["capture_time_bound_s"] > 0
-        assert r["length_over_bound_mean"] >= 1.0
+        # the bound is the flight to the vertices; capture counts hunters within the 0.3 m
+        # radius, so four hunters may stop up to 1.2 m short of it (fig4 PSO: 0.983)
+        slack = 4 * 0.3 / r["lower_bound_m"]
+        assert 1.0 - slack <= r["length_over_bound_mean"] < 1.1
         assert r["rms_jerk_m_s3_mean"] > 0
     assert back[0]["paper_total_path_length_m"] == 26.30  # fig4 pso
     assert back[1]["paper_total_path_length_m"] == 36.00  # fig4 flocking
