@@ -60,12 +60,13 @@ def test_static_figures_end_on_the_vertices(tmp_path, scenario, length_ratio, ca
     [
         # attitude control (the GCS's cascade PI at 50 Hz), seed 1, measured (0.7 s jerk
         # window): fig4 1.021 / 3.28 s of 2.87 s; fig5 1.022 / 3.76 of 3.31; fig6 1.038 / 4.14
-        # of 3.31; fig7 1.026 / 4.24 of 3.88 (0.3 s window: 1.024, 1.028, 1.045, 1.030). Before the tuning (gains 1/2/0.4, tilt 35 deg, no
-        # reference delay, yaw jumps): 1.016 / 1.053 / 1.068 / 1.055.
-        ("fig4", 1.035),
-        ("fig5", 1.04),
-        ("fig6", 1.05),
-        ("fig7", 1.04),
+        # of 3.31; fig7 1.026 / 4.24 of 3.88 (0.3 s window: 1.024, 1.028, 1.045, 1.030).
+        # Before the tuning (gains 1/2/0.4, tilt 35 deg, no reference delay, yaw jumps):
+        # 1.016 / 1.053 / 1.068 / 1.055.
+        ("fig4", 1.03),
+        ("fig5", 1.03),
+        ("fig6", 1.045),
+        ("fig7", 1.035),
     ],
 )
 def test_attitude_control_near_the_bound(tmp_path, scenario, length_ratio):
