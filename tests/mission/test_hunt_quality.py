@@ -29,22 +29,23 @@ def test_fig7_intercepts_the_circling_target(tmp_path):
     r = _run(tmp_path, "fig7")
     bound, hold = r["capture_time_bound_s"], 1.0  # the bound includes the 1 s hold
     assert r["captured"] and r["collisions"] == 0
-    # measured 3.98 s against 3.88 s (3.74 with the 0.3 s jerk window; 4.61 before intercepting)
+    # measured 4.03 s against 3.88 s (3.74 with the 0.3 s jerk window; 4.61 before intercepting)
     assert r["capture_time_s"] <= 1.1 * bound
-    assert r["total_path_length_m"] <= 1.035 * r["lower_bound_m"]  # 28.71 / 27.98 m (was 29.38)
-    assert r["capture_time_s"] - hold <= 1.2 * (bound - hold)  # flight 2.98 s / 2.88 s
+    assert r["total_path_length_m"] <= 1.03 * r["lower_bound_m"]  # 28.56 / 27.98 m (was 29.38)
+    assert r["capture_time_s"] - hold <= 1.2 * (bound - hold)  # flight 3.03 s / 2.88 s
     assert r["mean_tracking_error_m"] < 0.15  # tracks with velocity feed-forward
 
 
 @pytest.mark.parametrize(
     ("scenario", "length_ratio", "capture_ratio"),
     [
-        # measured (seed 1, 0.7 s jerk window): fig4 0.983 / 3.31 s of 2.87 s; fig5 1.018 /
-        # 3.60 of 3.31; fig6 1.034 / 3.94 of 3.31 (0.3 s window: 1.011 / 3.60, 1.023 / 3.36,
-        # 1.037 / 3.79). Before the jerk-limited time law and the vehicle-model feed-forward:
-        # 1.025 / 4.42 s, 1.033 / 3.79 s, 1.059 / 4.14 s.
+        # measured (seed 1, 0.7 s jerk window, PX4's integrator wind-up taken off the
+        # feed-forward): fig4 0.976 / 3.36 s of 2.87 s; fig5 1.013 / 3.60 of 3.31; fig6 1.031 /
+        # 3.94 of 3.31 (without the wind-up term 0.983, 1.018, 1.034; with the 0.3 s window
+        # 1.011 / 3.60, 1.023 / 3.36, 1.037 / 3.79). Before the jerk-limited time law and
+        # the vehicle-model feed-forward: 1.025 / 4.42 s, 1.033 / 3.79 s, 1.059 / 4.14 s.
         ("fig4", 1.0, 1.2),
-        ("fig5", 1.021, 1.15),
+        ("fig5", 1.016, 1.15),
         ("fig6", 1.04, 1.2),
     ],
 )

@@ -175,3 +175,35 @@ def test_feedforward_applies_only_to_a_strategy_that_asks_for_it():
     assert isinstance(cmd, PositionCommand)
     np.testing.assert_allclose(cmd.acceleration, [1.2 + 2.0, 0.0, 0.0])
     np.testing.assert_array_equal(cmd.velocity, vel)
+
+
+def test_position_control_takes_px4s_velocity_integrator_wind_up_off_the_feed_forward():
+    """A hunter that stays 1 m east and 2 m north short of its set-point: PX4's velocity
+    integrator winds up by I x P x (1, 2) per second; the GCS follows it from the set-point it
+    sent and the measured state, and sends that much less acceleration, capped."""
+    goals = {1: np.array([1.0, 2.0, 3.0])}
+    zero = np.zeros(3)
+    hunters = _hunters((0, 0, 3))
+    free = VehicleFeedForward(vel_i_xy=0.4, pos_p_xy=1.0, windup_max=10.0, tilt_correction=False)
+    ctl = HuntController(FeedForwardStrategy(goals, zero, zero, free), "position")
+    accs = [ctl.tick(0.1 * k, 0.1, hunters, TARGET, ())[1].acceleration for k in range(5)]
+    np.testing.assert_allclose(accs[0], zero)  # nothing sent yet: nothing wound up
+    np.testing.assert_allclose(accs[4], [-0.4 * 1.0 * 0.4, -0.4 * 2.0 * 0.4, 0.0])  # 4 x 0.1 s
+    # a lost link restarts the estimate (PX4's own integrator runs on, unseen)
+    ctl.tick(0.5, 0.1, hunters, TARGET, (), linked={1: False})
+    np.testing.assert_allclose(ctl.tick(0.6, 0.1, hunters, TARGET, ())[1].acceleration, zero)
+    # the estimate never takes more than windup_max off (PX4 stops integrating when its
+    # thrust saturates, the estimate does not know when)
+    capped = VehicleFeedForward(vel_i_xy=0.4, pos_p_xy=1.0, windup_max=0.15,
+                                tilt_correction=False)
+    ctl = HuntController(FeedForwardStrategy(goals, zero, zero, capped), "position")
+    for k in range(20):
+        acc = ctl.tick(0.1 * k, 0.1, hunters, TARGET, ())[1].acceleration
+    assert np.linalg.norm(acc[:2]) == pytest.approx(0.15)
+    np.testing.assert_allclose(acc[:2] / 0.15, -np.array([1.0, 2.0]) / np.sqrt(5.0))
+    # off with vel_i_xy = 0
+    off = VehicleFeedForward(vel_i_xy=0.0, tilt_correction=False)
+    ctl = HuntController(FeedForwardStrategy(goals, zero, zero, off), "position")
+    for k in range(5):
+        acc = ctl.tick(0.1 * k, 0.1, hunters, TARGET, ())[1].acceleration
+    np.testing.assert_allclose(acc, zero)
