@@ -19,6 +19,10 @@ VEHICLE_RADIUS_M = 0.25
 # The world process publishes the target and obstacles at this rate.
 WORLD_RATE_HZ = 20.0
 
+# Simulation truth (a vehicle's, or the world's relay of its neighbours) older than this
+# (simulation s) is ignored by whoever reads it: the vehicles and the world process.
+TRUTH_TIMEOUT_S = 1.0
+
 # The ground station streams offboard setpoints at these rates.
 POSITION_SETPOINT_RATE_HZ = 20.0  # SET_POSITION_TARGET_LOCAL_NED
 ATTITUDE_SETPOINT_RATE_HZ = 50.0  # SET_ATTITUDE_TARGET
@@ -53,6 +57,7 @@ __all__ = [
     "SPEED_FACTOR_MIN",
     "STANDARD_GRAVITY",
     "VEHICLE_RADIUS_M",
+    "TRUTH_TIMEOUT_S",
     "WORLD_RATE_HZ",
     "check_speed_factor",
 ]

@@ -32,6 +32,7 @@ import numpy as np
 import zenoh
 
 from protocol import keys
+from protocol.constants import TRUTH_TIMEOUT_S
 from protocol.payloads import (
     Obstacle,
     PayloadError,
@@ -52,7 +53,6 @@ from protocol.zenoh_session import (
 
 log = logging.getLogger(__name__)
 
-NEIGHBOUR_TIMEOUT_S = 1.0
 QUERY_TIMEOUT_S = 1.0
 NEAR_QUEUE = 8  # relays held between two drains (the newest is the one used)
 
@@ -91,7 +91,7 @@ class WorldLink:
         sysid: int,
         *,
         speed_factor: float = 1.0,
-        neighbour_timeout_s: float = NEIGHBOUR_TIMEOUT_S,
+        neighbour_timeout_s: float = TRUTH_TIMEOUT_S,
         clock: Callable[[], float] = time.monotonic,
         owns_session: bool = False,
         unavailable_reason: str = "no zenoh session",

@@ -15,8 +15,8 @@ linear) and, every world tick, publishes to each vehicle (``hunt/<arena>/truth/n
 
 The reach has a margin of ``MARGIN_M`` for what the vehicles move between two updates (truth up
 to 40 ms old, relayed up to one world tick later). An empty list is published too: it tells a
-vehicle that the relay is there and that nobody is near. Truth older than ``TIMEOUT_S``
-simulation seconds is dropped.
+vehicle that the relay is there and that nobody is near. Truth older than
+``protocol.constants.TRUTH_TIMEOUT_S`` (1 s simulation time) is dropped.
 
 The samples are not handled in zenoh callbacks: they wait in a ring channel that ``tick()``
 drains, keeping each key's newest and decoding it once; the relay forwards the bytes as
@@ -33,12 +33,12 @@ import numpy as np
 import zenoh
 
 from protocol import keys
+from protocol.constants import TRUTH_TIMEOUT_S
 from protocol.payloads import PayloadError, VehicleTruth, decode, encode_neighbours
 from protocol.zenoh_session import RejectLog, undeclare_quietly
 
 log = logging.getLogger(__name__)
 
-TIMEOUT_S = 1.0
 QUEUE = 4096  # samples held between two ticks (64 vehicles x 25 Hz x 2.5 s of wall time)
 MARGIN_M = 0.5
 REACH_ABOVE_M = 5.0 + MARGIN_M  # the downwash model's max_range_m, plus the margin
@@ -120,7 +120,7 @@ class NeighbourRelay:
 
     def fresh(self) -> dict[int, VehicleTruth]:
         """The vehicles heard from within the timeout (simulation time), by sysid."""
-        horizon = TIMEOUT_S / self.speed_factor
+        horizon = TRUTH_TIMEOUT_S / self.speed_factor
         now = self._clock()
         return {s: truth for s, (wall, truth, _) in self._latest.items() if now - wall <= horizon}
 
