@@ -21,9 +21,13 @@ the vehicles reached their starts, to ``hunt_end_t``) count. Definitions:
 - **lower_bound_m**: the sum over hunters of the shortest path from its position at the
   first hunt frame to its vertex at the first hunt frame where the vertices are known (if
   none ever are: the scenario's formation around the first known target position, assigned
-  with the paper's cosine rule). Around *static vertical cylinders* (as given, not inflated)
-  it is exact: :func:`gcs.hunt.obstacles.shortest_path_around_cylinders`, tangent-arc-tangent
-  in xy with z linear in arc length. Other obstacles (spheres, boxes, moving ones) are
+  with the paper's cosine rule). Around *static vertical cylinders* it is exact for a
+  vehicle that does not collide: each cylinder grown by the contact radius
+  (:data:`protocol.constants.VEHICLE_RADIUS_M`, 0.25 m, the distance from the centre to a
+  surface at which the emulator declares a collision; bare, the bound was 0.11 m shorter on
+  Fig. 6 and out of reach), then
+  :func:`gcs.hunt.obstacles.shortest_path_around_cylinders`, tangent-arc-tangent in xy with z
+  linear in arc length. Other obstacles (spheres, boxes, moving ones) are
   ignored, which keeps it a lower bound but not a tight one; with none of those cylinders it
   is the sum of straight lines. ``lower_bound_note`` says which applied
   (``lower_bound_exact`` is False whenever any obstacle was ignored or a path could not be
@@ -72,10 +76,12 @@ from gcs.hunt.allocation import assign_vertices
 from gcs.hunt.obstacles import (
     Cylinder,
     from_payload,
+    inflated,
     shortest_path_around_cylinders,
     signed_distance,
 )
 from mission.analysis.recording import Recording
+from protocol.constants import VEHICLE_RADIUS_M
 from world_emulator.world import obstacle_at
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -171,7 +177,8 @@ def _static_cylinders(recording: Recording, t0: float) -> tuple[list[Cylinder], 
     ignored = 0
     for o in recording.obstacles_at(t0):
         if o.kind == "cylinder" and not o.is_moving:
-            cylinders.append(from_payload(o))  # type: ignore[arg-type]
+            # a vehicle's centre stays VEHICLE_RADIUS_M off the surface or it collides
+            cylinders.append(inflated(from_payload(o), VEHICLE_RADIUS_M))  # type: ignore[arg-type]
         else:
             ignored += 1
     return cylinders, ignored

@@ -99,7 +99,8 @@ def test_report_has_exactly_the_fields_with_the_right_types(tmp_path):
         "wall_time_s",
     ):
         assert isinstance(back[key], float), key
-    assert back["lower_bound_m"] == pytest.approx(24.14, abs=0.01)
+    # the shortest paths with the pillar grown by the 0.25 m vehicle radius (24.14 bare)
+    assert back["lower_bound_m"] == pytest.approx(24.25, abs=0.01)
     assert back["mean_tracking_error_m"] is None  # static target
     assert back["collisions"] == 2 and isinstance(back["collisions"], int)
     assert back["downwash_exposure_s"] == pytest.approx(1.5)

@@ -41,7 +41,7 @@ def test_inflation_grows_every_direction():
     assert c == Cylinder(center=(2.5, 2.5), radius=0.85, base=-0.35, height=10.7)
     assert inflated(Sphere((0, 0, 0), 1.0), 0.5) == Sphere((0, 0, 0), 1.5)
     assert inflated(Box((0, 0, 0), (1, 2, 3)), 0.5) == Box((0, 0, 0), (1.5, 2.5, 3.5))
-    assert inflate_all([FIG6_CYL]) == (inflated(FIG6_CYL, 0.65),)  # 0.25 m vehicle + 0.4 m
+    assert inflate_all([FIG6_CYL]) == (inflated(FIG6_CYL, 0.5),)  # 0.25 m vehicle + 0.25 m
     with pytest.raises(ValueError, match="non-negative"):
         inflated(FIG6_CYL, -0.1)
 
@@ -93,10 +93,14 @@ def test_fig6_exact_bound_is_24_14():
                for s, g in zip(FIG5_STARTS, FIG5_GOALS, strict=True)]
     assert sum(lengths) == pytest.approx(24.137, abs=5e-4)
     np.testing.assert_allclose(lengths[1:], np.linalg.norm(FIG5_GOALS - FIG5_STARTS, axis=1)[1:])
-    # the inflated cylinder (1.15 m) lengthens hunter 1 to 6.312 m: total 24.53 m
+    # grown by the vehicle radius (the report's bound: no collision on the way): 24.248 m
+    touching = sum(shortest_path_around_cylinders(s, g, [inflated(FIG6_CYL, 0.25)])
+                   for s, g in zip(FIG5_STARTS, FIG5_GOALS, strict=True))
+    assert touching == pytest.approx(24.2481, abs=5e-4)
+    # the planner's cylinder (vehicle radius + 0.25 m margin, 1.0 m): 24.409 m
     inflated_total = sum(shortest_path_around_cylinders(s, g, inflate_all([FIG6_CYL]))
                          for s, g in zip(FIG5_STARTS, FIG5_GOALS, strict=True))
-    assert inflated_total == pytest.approx(24.5314, abs=5e-4)
+    assert inflated_total == pytest.approx(24.4089, abs=5e-4)
 
 
 def test_shortest_path_rejects_unhandled_cases():
