@@ -117,7 +117,7 @@ class HuntMission:
         self.backend = backend
         self.control: ControlMode = control or scenario.control.mode
         self.on_progress = on_progress
-        self.strategy = strategy if strategy is not None else make_strategy(scenario)
+        self.strategy = strategy if strategy is not None else make_strategy(scenario, self.control)
         self.recording = Recording.from_scenario(scenario, capacity=4096)
         self.sysids = list(scenario.sysids)
         self.starts = np.asarray(scenario.vehicles.starts, dtype=float)

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 from pydantic import ValidationError
 
 from gcs.hunt.flocking import FlockingParams, FlockingStrategy
+from gcs.hunt.obstacles import ATTITUDE_MARGIN
 from gcs.hunt.pso_strategy import PSOStrategy, PSOStrategyConfig
 from gcs.hunt.reference import params_from_mapping, params_model
 from gcs.hunt.sliding_mode import SlidingModeParams, SlidingModeStrategy
@@ -30,6 +31,7 @@ from mission.errors import UserError
 from world_emulator.schema import problem
 
 if TYPE_CHECKING:  # mission.scenario's loader imports this module
+    from gcs.hunt.controller import ControlMode
     from mission.scenario import Scenario
 
 AVAILABLE = ("pso", "flocking", "sliding_mode")
@@ -57,6 +59,11 @@ class StrategyParamsError(StrategyUnavailable):
         self.problem = problem
         super().__init__(f"{key}: {problem}")
 
+    def __reduce__(self) -> tuple[type, tuple[str, str]]:
+        # `compare --jobs` sends a worker's error back through pickle, which would otherwise
+        # call __init__ with the message alone and break the pool instead of naming the key
+        return type(self), (self.key, self.problem)
+
 
 def strategy_params(name: str, params: Mapping[str, Any] | None) -> Any:
     """The typed parameters of strategy ``name`` from a ``strategy.params`` table
@@ -79,13 +86,20 @@ def strategy_params(name: str, params: Mapping[str, Any] | None) -> Any:
                                   what) from None
 
 
-def make_strategy(scenario: Scenario) -> Strategy:
+def make_strategy(scenario: Scenario, control: ControlMode | None = None) -> Strategy:
+    """The scenario's strategy for a run in ``control`` mode (None: the scenario's)."""
     name = scenario.strategy.name
     params = strategy_params(name, scenario.strategy.params)
+    control = control or scenario.control.mode
     b = scenario.arena.bounds
     limits = TrajectoryLimits(v_max=scenario.limits.v_max, a_max=scenario.limits.a_max)
     arena = (b.lower, b.upper)
     if name == "pso":
+        if control == "attitude" and "safety_margin" not in scenario.strategy.params:
+            # the obstacle margin is room for the tracking error, larger in attitude control
+            params = dataclasses.replace(
+                params, pso=dataclasses.replace(params.pso, safety_margin=ATTITUDE_MARGIN)
+            )
         config = dataclasses.replace(
             params,
             formation=scenario.formation,

@@ -76,7 +76,13 @@ class VehicleFeedForward:
     velocity I and position P gains (MPC_XY_VEL_I_ACC, MPC_XY_P), with which the GCS follows
     how far PX4's velocity integrator has wound up during the hunt and takes that off the
     acceleration feed-forward (at most ``windup_max`` m/s^2; 0 for ``vel_i_xy``: off; see
-    :class:`HuntController`); ``min_lift_frac``: the smallest ``(g + a_z) / g``
+    :class:`HuntController`); ``lift_lag_gain``: how much more vertical acceleration than
+    planned is asked for, because the collective thrust reaches it late (motor lag and
+    PX4's vertical velocity loop, which has no D term: MPC_Z_VEL_D_ACC 0) and the climbing
+    hunters overshot their vertices by 3 cm and crept back during the capture hold; 0.15
+    measured best (in-process, Figs. 4-7: length / bound 0.976 / 1.013 / 1.022 / 1.021 ->
+    0.977 / 1.011 / 1.021 / 1.018; 0.3: 1.013 on Fig. 5, 0.4: 1.016); ``min_lift_frac``: the
+    smallest ``(g + a_z) / g``
     the tilt correction divides by (a hard descent would otherwise blow it up).
 
     Attitude control: ``attitude_drag_per_mass`` is the drag the GCS's own thrust vector
@@ -98,6 +104,7 @@ class VehicleFeedForward:
     attitude_lag_s: float = 0.3
     vel_d_xy: float = 0.2
     vel_d_z: float = 0.0
+    lift_lag_gain: float = 0.15
     min_lift_frac: float = 0.3
     tilt_correction: bool = True
     drag_z_frac: float = 1.0
@@ -108,7 +115,7 @@ class VehicleFeedForward:
         vehicle accelerates at ``accel`` while flying at ``velocity``."""
         a = np.array(accel, dtype=float)
         a[..., :2] *= 1.0 + self.vel_d_xy
-        a[..., 2] *= 1.0 + self.vel_d_z
+        a[..., 2] *= 1.0 + self.vel_d_z + self.lift_lag_gain
         drag = self.drag_per_mass * np.asarray(velocity, dtype=float)
         a[..., :2] += drag[..., :2]
         a[..., 2] += self.drag_z_frac * drag[..., 2]

@@ -31,8 +31,11 @@ class GuardParams:
     """The guard's vehicle radius, influence and keep-out clearances (m), gain and cap."""
 
     vehicle_radius_m: float = VEHICLE_RADIUS_M
-    influence_m: float = 0.3  # edge clearance where repulsion starts (plans keep 0.4)
-    keep_out_m: float = 0.15  # minimum edge clearance of a position setpoint
+    # edge clearance where repulsion starts: below the plans' margin (0.25) less the tracking
+    # error (0.1), so a hunter flying its plan is not pushed (0.3 against a 0.25 margin pushed
+    # every Fig. 6 hunter round the pillar and flew 0.4 % longer)
+    influence_m: float = 0.15
+    keep_out_m: float = 0.1  # minimum edge clearance of a position setpoint
     gain: float = 1.5  # m^2/s^2
     max_accel: float = 6.0  # m/s^2
 

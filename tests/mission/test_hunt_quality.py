@@ -40,13 +40,15 @@ def test_fig7_intercepts_the_circling_target(tmp_path):
     ("scenario", "length_ratio", "capture_ratio"),
     [
         # measured (seed 1, 0.7 s jerk window, PX4's integrator wind-up taken off the
-        # feed-forward): fig4 0.976 / 3.36 s of 2.87 s; fig5 1.013 / 3.60 of 3.31; fig6 1.031 /
-        # 3.94 of 3.31 (without the wind-up term 0.983, 1.018, 1.034; with the 0.3 s window
-        # 1.011 / 3.60, 1.023 / 3.36, 1.037 / 3.79). Before the jerk-limited time law and
-        # the vehicle-model feed-forward: 1.025 / 4.42 s, 1.033 / 3.79 s, 1.059 / 4.14 s.
+        # feed-forward, the thrust's lag on the vertical one, obstacle margin 0.25 m, 45
+        # particles): fig4 0.977 / 3.31 s of 2.87 s; fig5 1.011 / 3.65 of 3.31; fig6 1.019 /
+        # 3.65 of 3.31 (the bound round the pillar grown by the vehicle radius). Before the
+        # last two: 0.976 / 3.36, 1.013 / 3.60, 1.031 / 3.94 (bare pillar). Before the
+        # jerk-limited time law and the vehicle-model feed-forward: 1.025 / 4.42 s,
+        # 1.033 / 3.79 s, 1.059 / 4.14 s.
         ("fig4", 1.0, 1.2),
-        ("fig5", 1.016, 1.15),
-        ("fig6", 1.04, 1.2),
+        ("fig5", 1.014, 1.15),
+        ("fig6", 1.025, 1.15),
     ],
 )
 def test_static_figures_end_on_the_vertices(tmp_path, scenario, length_ratio, capture_ratio):
@@ -60,13 +62,14 @@ def test_static_figures_end_on_the_vertices(tmp_path, scenario, length_ratio, ca
     ("scenario", "length_ratio"),
     [
         # attitude control (the GCS's cascade PI at 50 Hz), seed 1, measured (0.7 s jerk
-        # window): fig4 1.021 / 3.28 s of 2.87 s; fig5 1.022 / 3.76 of 3.31; fig6 1.038 / 4.14
-        # of 3.31; fig7 1.026 / 4.24 of 3.88 (0.3 s window: 1.024, 1.028, 1.045, 1.030).
+        # window, obstacle margin 0.4 m): fig4 1.021 / 3.28 s of 2.87 s; fig5 1.022 / 3.76 of
+        # 3.31; fig6 1.033 / 4.14 of 3.31; fig7 1.026 / 4.24 of 3.88 (0.3 s window: 1.024,
+        # 1.028, 1.045, 1.030; with position control's 0.25 m margin fig6 1.038 / 4.64 s).
         # Before the tuning (gains 1/2/0.4, tilt 35 deg, no reference delay, yaw jumps):
         # 1.016 / 1.053 / 1.068 / 1.055.
         ("fig4", 1.03),
         ("fig5", 1.03),
-        ("fig6", 1.045),
+        ("fig6", 1.04),
         ("fig7", 1.035),
     ],
 )

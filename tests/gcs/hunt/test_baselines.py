@@ -269,3 +269,26 @@ def test_pso_branch_unchanged():
     from gcs.hunt.pso_strategy import PSOStrategy
 
     assert isinstance(make_strategy(load_scenario(find_scenario("fig4"))), PSOStrategy)
+
+
+def test_pso_obstacle_margin_follows_the_control_mode_unless_the_table_sets_it():
+    # room for the tracking error: 0.25 m in position control, 0.4 m in attitude control
+    # (the GCS's cascade PI cuts Fig. 6's curve by 0.15 m, position control by 0.09 m)
+    fig6 = load_scenario(find_scenario("fig6"))
+    assert make_strategy(fig6).config.pso.safety_margin == 0.25
+    assert make_strategy(fig6, "attitude").config.pso.safety_margin == 0.4
+    assert make_strategy(fig6.with_overrides(control="attitude")).config.pso.safety_margin == 0.4
+    own = replace(fig6, strategy=StrategySpec("pso", {"safety_margin": 0.3}))
+    assert make_strategy(own, "attitude").config.pso.safety_margin == 0.3
+
+
+def test_a_bad_params_table_error_survives_a_process_pool():
+    import pickle
+
+    from mission.strategies import StrategyParamsError, strategy_params
+
+    with pytest.raises(StrategyParamsError) as info:
+        strategy_params("pso", {"n_particles": 1})
+    back = pickle.loads(pickle.dumps(info.value))
+    assert (back.key, str(back)) == (info.value.key, str(info.value))
+    assert back.key == "strategy.params.n_particles"

@@ -149,14 +149,15 @@ class FeedForwardStrategy(FixedStrategy):
 
 
 def test_feedforward_model_of_px4_drag_d_term_and_tilt():
-    ff = VehicleFeedForward(drag_per_mass=1.0, vel_d_xy=0.2, vel_d_z=0.0)
+    ff = VehicleFeedForward(drag_per_mass=1.0, vel_d_xy=0.2, vel_d_z=0.0, lift_lag_gain=0.15)
     # level: (1 + D) a + drag v, no vertical part -> no tilt correction
     np.testing.assert_allclose(ff.position(np.array([2.0, 0.0, 0.0]), np.array([3.0, 0.0, 0.0])),
                                [2.4 + 3.0, 0.0, 0.0])
-    # climbing at 2 m/s^2: PX4 gives (g + a_z) / g of a horizontal command: asked less
+    # climbing at 2 m/s^2: 15 % more for the thrust's lag, and PX4 gives (g + a_z) / g of a
+    # horizontal command: asked less
     a = ff.position(np.array([1.0, 0.0, 2.0]), np.zeros(3))
-    assert a[2] == pytest.approx(2.0)
-    assert a[0] == pytest.approx(1.2 * GRAVITY / (GRAVITY + 2.0))
+    assert a[2] == pytest.approx(2.3)
+    assert a[0] == pytest.approx(1.2 * GRAVITY / (GRAVITY + 2.3))
     # attitude (the GCS's own thrust mapping): drag only
     np.testing.assert_allclose(ff.attitude(np.array([1.0, 0.0, 0.0]), np.array([0.0, 2.0, 0.0])),
                                [1.0, 2.0, 0.0])

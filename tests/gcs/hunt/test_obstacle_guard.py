@@ -30,11 +30,11 @@ def test_setpoint_inside_is_pushed_out_to_the_keep_out_clearance():
 
 
 def test_close_hunter_is_repelled_and_stops_closing_in():
-    q = np.array([[1.6, 2.5, 5.0]])  # edge clearance 0.15 m < influence 0.3 m
+    q = np.array([[1.65, 2.5, 5.0]])  # edge clearance 0.10 m < influence 0.15 m
     vel = np.array([[2.0, 1.0, 0.0]])  # 2 m/s towards the pillar, 1 m/s along it
     _, new_vel, new_acc = guard_setpoints(q, q.copy(), vel, np.zeros((1, 3)), [PILLAR], P)
     assert new_vel[0] == pytest.approx([0.0, 1.0, 0.0], abs=1e-6)
-    expected = P.gain * (1 / 0.15 - 1 / P.influence_m)
+    expected = P.gain * (1 / 0.10 - 1 / P.influence_m)
     assert new_acc[0] == pytest.approx([-expected, 0.0, 0.0], abs=1e-6)
 
 
