@@ -74,6 +74,8 @@ class VehicleState:
     velocity_ned: Vec3 | None
     vehicle_time_s: float | None  # the vehicle's time since boot (simulation s), latest seen
     status_texts: tuple[StatusText, ...]
+    # the vehicle's time since boot at which position / velocity were measured (simulation s)
+    position_time_s: float | None = None
 
     @property
     def in_air(self) -> bool:

@@ -58,6 +58,7 @@ class TelemetryTracker:
         self.frame_from_origin: LocalFrame | None = None
         self.frame_from_home: LocalFrame | None = None
         self.vehicle_time_s: float | None = None
+        self.position_time_s: float | None = None
         self.texts: deque[StatusText] = deque(maxlen=statustext_history)
         self._handlers: dict[int, Callable[[MAVLinkMessage], None]] = {
             M.MAVLINK_MSG_ID_HEARTBEAT: self._heartbeat,
@@ -134,6 +135,7 @@ class TelemetryTracker:
             velocity_ned=self.velocity_ned,
             vehicle_time_s=self.vehicle_time_s,
             status_texts=tuple(self.texts),
+            position_time_s=self.position_time_s,
         )
 
     # -- handlers --
@@ -199,7 +201,7 @@ class TelemetryTracker:
     def _local_position_ned(self, m) -> None:
         self.position_ned = (m.x, m.y, m.z)
         self.velocity_ned = (m.vx, m.vy, m.vz)
-        self.vehicle_time_s = m.time_boot_ms / 1000.0
+        self.vehicle_time_s = self.position_time_s = m.time_boot_ms / 1000.0
 
     def _attitude(self, m) -> None:
         self._euler = (m.roll, m.pitch, m.yaw, m.rollspeed, m.pitchspeed, m.yawspeed)

@@ -105,6 +105,23 @@ _LANDED = {
 }
 
 
+EXTRAPOLATE_MAX_S = 0.1  # simulation s a position is moved along its velocity at most
+
+
+def at_clock(
+    position: np.ndarray,
+    velocity: np.ndarray,
+    sampled_t: float,
+    t: float,
+    max_gap: float = EXTRAPOLATE_MAX_S,
+) -> np.ndarray:
+    """``position``, measured at ``sampled_t`` while moving at ``velocity``, at time ``t`` (the
+    same clock; earlier or later). The gap is clipped to ``max_gap``: a quiet link is not
+    dead-reckoned further."""
+    gap = min(max(t - sampled_t, -max_gap), max_gap)
+    return np.asarray(position, dtype=float) + gap * np.asarray(velocity, dtype=float)
+
+
 class TruthFeed:
     """Latest simulation truth per vehicle, from the vehicles' zenoh truth keys."""
 
@@ -340,14 +357,20 @@ class MavlinkBackend:
 
     # ---- the GCS's view --------------------------------------------------------------------
     def hunters(self) -> list[HunterState]:
+        """Each hunter's latest position moved to the hunt clock (:func:`at_clock`): the
+        vehicles' telemetry arrives at different instants, up to a stream period (20 ms) plus
+        the spread of their clocks apart, which at 4 m/s put the hunters several cm off
+        each other's time in every frame."""
         states = self.fleet.states
         out = []
         for sysid in self.sysids:
             s = states[sysid]
             if s.position is not None and s.velocity is not None and s.connected:
-                self._last[sysid] = HunterState(
-                    sysid, np.array(s.position), np.array(s.velocity), in_air=s.in_air
-                )
+                pos, vel = np.array(s.position), np.array(s.velocity)
+                if s.position_time_s is not None and self._linked.get(sysid):
+                    sampled = s.position_time_s - self._offsets[sysid]
+                    pos = at_clock(pos, vel, sampled, self._now)
+                self._last[sysid] = HunterState(sysid, pos, vel, in_air=s.in_air)
             if sysid not in self._last:
                 raise VehicleFault(sysid, "no position yet")
             out.append(self._last[sysid])

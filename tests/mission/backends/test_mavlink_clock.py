@@ -138,3 +138,23 @@ async def test_far_behind_for_long_stops_the_run(paced):
     _pace(paced, PACE_WINDOW_S, held_speed=1.0)
     with pytest.raises(RunFault, match=r"held only 1\.0x of speed 4x for 10 s"):
         paced.check()
+
+
+async def test_hunters_are_reported_at_the_hunt_clock_not_at_their_own_samples(setup):
+    # vehicle 1's last position was measured 20 ms ahead of the hunt clock (the slowest
+    # vehicle, 2), flying east at 4 m/s: the GCS sees it where it was at the clock, 8 cm back
+    fleet, backend = setup
+    backend.now()
+    fleet.set(1, 100.52)
+    fleet.set(2, 40.5)
+    assert backend.now() == pytest.approx(0.5)
+    for sysid, t, x in ((1, 100.52, 10.0), (2, 40.5, 20.0)):
+        fleet.states[sysid].__dict__.update(
+            position=(x, 0.0, 5.0), velocity=(4.0, 0.0, 0.0), position_time_s=t, in_air=True
+        )
+    one, two = backend.hunters()
+    assert one.position[0] == pytest.approx(10.0 - 4.0 * 0.02)
+    assert two.position[0] == pytest.approx(20.0)  # measured at the clock: as it is
+    # a sample older than 0.1 s is moved by 0.1 s at most (a quiet link is not dead-reckoned)
+    fleet.states[2].position_time_s = 40.0
+    assert backend.hunters()[1].position[0] == pytest.approx(20.0 + 4.0 * 0.1)
