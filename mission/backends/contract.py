@@ -159,7 +159,8 @@ class Backend(Protocol):
 
     # ---- what the ground station sees --------------------------------------------------
     def hunters(self) -> list[HunterState]:
-        """Every vehicle's position and velocity (ENU), in ``sysids`` order.
+        """Every vehicle's position and velocity (ENU) at :meth:`now`, in ``sysids`` order
+        (a backend whose vehicles measure at other instants moves each position there).
 
         A vehicle whose link is lost keeps its last known state.
         """
