@@ -261,7 +261,8 @@ def test_path_length_bridges_missing_positions():
     [
         ("fig4", FIG4_STARTS, (0, 0, 3), 17.44),
         ("fig5", FIG5_STARTS, (0, 0, 8), 24.05),
-        ("fig6", FIG5_STARTS, (0, 0, 8), 24.14),
+        # round the pillar grown by the 0.25 m vehicle radius (24.14 round the bare one)
+        ("fig6", FIG5_STARTS, (0, 0, 8), 24.25),
     ],
 )
 def test_lower_bounds_of_the_paper_figures(name, starts, target, expected):
@@ -285,7 +286,7 @@ def test_lower_bound_without_recorded_vertices_uses_the_formation():
     for k in range(3):
         rec.append(0.1 * k, "hunt", FIG5_STARTS, target=[0, 0, 8])
     m = compute_metrics(rec, sc)
-    assert m.lower_bound_m == pytest.approx(24.14, abs=0.01)
+    assert m.lower_bound_m == pytest.approx(24.25, abs=0.01)
     assert "formation" in m.lower_bound_note
     assert not m.captured
 
