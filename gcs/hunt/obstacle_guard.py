@@ -33,7 +33,7 @@ class GuardParams:
     vehicle_radius_m: float = VEHICLE_RADIUS_M
     # edge clearance where repulsion starts: below the plans' margin (0.25) less the tracking
     # error (0.1), so a hunter flying its plan is not pushed (0.3 against a 0.25 margin pushed
-    # every Fig. 6 hunter round the pillar and flew 0.4 % longer)
+    # Fig. 6's hunter round the pillar: 1.040 against 1.027 x the bare-pillar bound, 5 seeds)
     influence_m: float = 0.15
     keep_out_m: float = 0.1  # minimum edge clearance of a position setpoint
     gain: float = 1.5  # m^2/s^2
