@@ -81,7 +81,7 @@ Obstacle = Cylinder | Sphere | Box
 # m: room for the tracking error of a vehicle flying the path at speed, in position control.
 # 0.25 (was 0.4): the hunters cut the pillar's curve by 0.09 m at 5 m/s (Fig. 6, 5 seeds, edge
 # clearance 0.31 m of 0.4 planned); 0.25 keeps 0.15 m and flies Fig. 6 0.9 % shorter. In SITL
-# at speed 4 one seed in ten came to 0.07 m (no contact).
+# at speed 4 one run in fifteen came to 0.07 m (no contact).
 DEFAULT_MARGIN = 0.25
 # Attitude control (the GCS's cascade PI) cuts the curve by 0.15 m: with 0.25 the hunters came
 # within 0.11 m and the guard pushed them round (Fig. 6 1.038 x the bound, capture 4.41 s);
