@@ -323,6 +323,19 @@ def test_malformed_payloads_are_ignored_and_the_last_good_value_kept(client, are
         encode_neighbours(2.0, 2, [encode(below)]),
         encode_neighbours(2.0, 2, [encode(truth), encode(truth)]),
     ]
+    # The relay's last lists may still be on their way to the link, which decodes only the
+    # newest it has queued: one arriving after a junk sample would hide it (seen under load).
+    # Barrier: a newer truth, relayed once and seen by the link; zenoh keeps one publisher's
+    # samples on one key in order, so nothing older from the relay can come after it.
+    marker = VehicleTruth(1.9, 1, (0.0, 0.0, 2.0), armed=True, thrust_n=9.8)
+
+    def relayed() -> bool:
+        publisher.put(truth_key, encode(marker))
+        link.publish(below)  # the relay serves only vehicles heard within its timeout
+        relay.tick(2.0)
+        return bool(wait_for(lambda: link.snapshot().neighbours == (marker,), 1.0))
+
+    assert wait_for(relayed, 10.0)
     for junk in rogue:
         assert rejected_by(link, near_key, junk), junk
     assert link.rejected == len(rogue) + len(GARBAGE)  # and the bad obstacles
@@ -339,7 +352,7 @@ def test_malformed_payloads_are_ignored_and_the_last_good_value_kept(client, are
     assert snap.obstacle("pillar").obstacle == pillar
     assert relay.rejected == len(GARBAGE) + 1
     relay.tick(2.5)  # the relay kept the last good truth, and the link takes it again
-    assert wait_for(lambda: link.snapshot().neighbours == (truth,), 5.0)
+    assert wait_for(lambda: link.snapshot().neighbours == (marker,), 5.0)
     assert link.snapshot().obstacles == (pillar,)
     warned = {r.getMessage().split(":")[0] for r in caplog.records if r.levelno == logging.WARNING}
     assert {f"ignoring payload on {k}" for k in (*good, near_key)} <= warned
