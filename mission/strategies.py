@@ -95,11 +95,15 @@ def make_strategy(scenario: Scenario, control: ControlMode | None = None) -> Str
     limits = TrajectoryLimits(v_max=scenario.limits.v_max, a_max=scenario.limits.a_max)
     arena = (b.lower, b.upper)
     if name == "pso":
-        if control == "attitude" and "safety_margin" not in scenario.strategy.params:
+        given = scenario.strategy.params
+        if control == "attitude" and "safety_margin" not in given:
             # the obstacle margin is room for the tracking error, larger in attitude control
             params = dataclasses.replace(
                 params, pso=dataclasses.replace(params.pso, safety_margin=ATTITUDE_MARGIN)
             )
+        if control == "attitude" and "feedforward_lead_z_s" not in given:
+            # the GCS's own vertical PI flies best with the horizontal lead (PSOStrategyConfig)
+            params = dataclasses.replace(params, feedforward_lead_z_s=None)
         config = dataclasses.replace(
             params,
             formation=scenario.formation,

@@ -103,6 +103,15 @@ class PSOStrategyConfig:
     # 12-30 % smoother (RMS jerk), for 0.2 s more to capture on Figs. 5-7 (0.3 s less on 4)
     jerk_time_s: float = field(default=0.7, metadata={"ge": 0.0})
     feedforward_lead_s: float = field(default=0.1, metadata={"ge": 0.0})
+    # The vertical acceleration is collective thrust: in position control it lags by the
+    # motor's time constant (SIH T_TAU 0.05 s), not the tilt's, and sampled 0.1 s ahead it
+    # led the horizontal by ~0.1 s: the hunters climbed first and bowed 0.23 m off the
+    # straight line (Fig. 5, every hunter). 0.05 s (in-process, 5 seeds, Figs. 4-7 length /
+    # bound 0.977 / 1.011 / 1.019 / 1.018 -> 0.977 / 1.008 / 1.018 / 1.017; 0.03 s flew the
+    # same). None: the horizontal lead, which attitude control flies best with (the GCS's
+    # own vertical PI: 0.05 s there gave 1.026 / 1.036 on Figs. 5-6 against 1.022 / 1.032);
+    # mission.strategies.make_strategy picks it by control mode.
+    feedforward_lead_z_s: float | None = field(default=0.05, metadata={"ge": 0.0})
     feedforward: VehicleFeedForward | None = field(default_factory=VehicleFeedForward)
     # After arrival: extra position gain (1/s) on top of the vehicle's (MPC_XY_P 0.95) as a
     # velocity feed-forward towards the live vertex, at most arrive_speed_max; 0: off.
@@ -569,7 +578,12 @@ class PSOStrategy:
                 pos_sp[i], vel_sp[i], acc_sp[i] = traj.sample(tau)
                 if cfg.feedforward_lead_s > 0.0:
                     # the tilt takes this long to follow: ask for the acceleration early
-                    acc_sp[i] = traj.sample(tau + cfg.feedforward_lead_s)[2]
+                    acc_sp[i, :2] = traj.sample(tau + cfg.feedforward_lead_s)[2][:2]
+                lead_z = cfg.feedforward_lead_z_s
+                if lead_z is None:
+                    lead_z = cfg.feedforward_lead_s
+                if lead_z > 0.0:
+                    acc_sp[i, 2] = traj.sample(tau + lead_z)[2][2]
             else:  # arrived: track the live vertex
                 pos_sp[i] = target.position + plan.vertex_offset(i)
                 vel_sp[i] = target.velocity

@@ -282,6 +282,15 @@ def test_pso_obstacle_margin_follows_the_control_mode_unless_the_table_sets_it()
     assert make_strategy(own, "attitude").config.pso.safety_margin == 0.3
 
 
+def test_pso_vertical_lead_follows_the_control_mode_unless_the_table_sets_it():
+    # position control: the motors' lag (0.05 s); attitude control: the horizontal lead
+    fig5 = load_scenario(find_scenario("fig5"))
+    assert make_strategy(fig5).config.feedforward_lead_z_s == 0.05
+    assert make_strategy(fig5, "attitude").config.feedforward_lead_z_s is None
+    own = replace(fig5, strategy=StrategySpec("pso", {"feedforward_lead_z_s": 0.02}))
+    assert make_strategy(own, "attitude").config.feedforward_lead_z_s == 0.02
+
+
 def test_a_bad_params_table_error_survives_a_process_pool():
     import pickle
 
