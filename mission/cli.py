@@ -184,6 +184,8 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--inprocess", action="store_true",
                      help="in-process models, in parallel processes (default: SITL, in turn)")
     cmp.add_argument("--control", choices=["position", "attitude"])
+    cmp.add_argument("--speed", type=_speed, help="simulation speed factor K of every run "
+                     "(default: each scenario's)")
     cmp.add_argument("--jobs", type=int, help="worker processes for in-process runs "
                      "(default: the number of cores)")
     cmp.add_argument("--out", type=Path, default=Path("runs/compare"))
@@ -448,6 +450,7 @@ def _compare(args) -> int:
         control=args.control,
         jobs=args.jobs,
         plots=not args.no_plots,
+        speed=args.speed,
     )
     print(format_table(rows))
     print(

@@ -65,6 +65,7 @@ class RunSpec:
     mode: RunMode = "inprocess"
     control: ControlMode | None = None
     plots: bool = True
+    speed: float | None = None  # the simulation speed factor (None: the scenario's)
 
 
 def run_dir(out: Path, scenario: str, strategy: str, seed: int) -> Path:
@@ -80,10 +81,11 @@ def plan_runs(
     mode: RunMode = "inprocess",
     control: ControlMode | None = None,
     plots: bool = True,
+    speed: float | None = None,
 ) -> list[RunSpec]:
     """Every scenario x strategy x seed (seeds 1..``seeds``), in that order."""
     return [
-        RunSpec(sc, st, k, run_dir(out, sc, st, k), mode, control, plots)
+        RunSpec(sc, st, k, run_dir(out, sc, st, k), mode, control, plots, speed)
         for sc in scenarios
         for st in strategies
         for k in range(1, seeds + 1)
@@ -96,9 +98,9 @@ def load_run_scenario(spec: RunSpec):
     from mission.scenario import find_scenario, load_scenario
 
     scenario = load_scenario(find_scenario(spec.scenario)).with_overrides(
-        strategy=spec.strategy, control=spec.control, seed=spec.seed
+        strategy=spec.strategy, control=spec.control, seed=spec.seed, speed_factor=spec.speed
     )
-    scenario, _ = speed_policy(scenario, spec.mode, spec.control)
+    scenario, _ = speed_policy(scenario, spec.mode, spec.control, insist=spec.speed is not None)
     return scenario
 
 
@@ -347,9 +349,12 @@ def run_compare(
     jobs: int | None = None,
     progress: bool = True,
     plots: bool = True,
+    speed: float | None = None,
 ) -> list[dict[str, Any]]:
     """Fly every run, write the three files into ``out``; the rows."""
-    specs = plan_runs(scenarios, strategies, seeds, out, mode=mode, control=control, plots=plots)
+    specs = plan_runs(
+        scenarios, strategies, seeds, out, mode=mode, control=control, plots=plots, speed=speed
+    )
     reports = execute_specs(specs, jobs, progress=progress)
     rows = aggregate(reports)
     write_compare(rows, out, specs, reports)

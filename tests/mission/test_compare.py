@@ -139,3 +139,26 @@ def test_compare_rejects_bad_arguments(capsys):
     assert "unknown nope" in capsys.readouterr().err
     assert main(["compare", "fig4", "--seeds", "0", "--inprocess"]) == 2
     assert main(["compare", "fig4", "--jobs", "0", "--inprocess"]) == 2
+
+
+def test_speed_reaches_every_run_and_is_kept_over_the_attitude_cap(tmp_path):
+    # SITL comparisons at the speed the machine holds: four vehicles at speed 4 take both
+    # cores here and the GCS's ticks come late; --speed 2 flies every run at 2
+    from mission.analysis.compare import load_run_scenario, plan_runs
+    from mission.run import ATTITUDE_MAX_SPEED
+
+    specs = plan_runs(["fig5", "fig6"], ["pso"], 2, tmp_path, mode="sitl", speed=2.0)
+    assert [load_run_scenario(s).speed_factor for s in specs] == [2.0] * 4
+    assert load_run_scenario(plan_runs(["fig5"], ["pso"], 1, tmp_path)[0]).speed_factor == 4.0
+    fast = plan_runs(["fig5"], ["pso"], 1, tmp_path, mode="sitl", control="attitude",
+                     speed=ATTITUDE_MAX_SPEED + 2)[0]
+    assert load_run_scenario(fast).speed_factor == ATTITUDE_MAX_SPEED + 2  # asked for: kept
+    capped = plan_runs(["fig5"], ["pso"], 1, tmp_path, mode="sitl", control="attitude")[0]
+    assert load_run_scenario(capped).speed_factor == ATTITUDE_MAX_SPEED
+
+
+def test_compare_rejects_a_bad_speed(capsys):
+    with pytest.raises(SystemExit) as info:  # argparse: usage and exit code 2
+        main(["compare", "fig4", "--speed", "0", "--inprocess"])
+    assert info.value.code == 2
+    assert "--speed: must be in 0.05..100, got 0" in capsys.readouterr().err
