@@ -16,7 +16,6 @@ examples/zenoh/secure/ is such a set.
 from __future__ import annotations
 
 import ctypes
-import functools
 import json
 import logging
 import os
@@ -48,14 +47,6 @@ log = logging.getLogger(__name__)
 
 _PR_SET_PDEATHSIG = 1
 STOP_TIMEOUT_S = 5.0
-# The world and the vehicles run this much nicer than the GCS. When the machine is short of
-# CPU (four vehicles, world and GCS at speed 4 take both of this machine's cores) a
-# vehicle that is late still flies its own physics and control loops in lockstep and only
-# its clock falls behind (the GCS follows that clock and warns), but a late GCS leaves the
-# vehicles flying stale set-points: Figs. 5-6 at speed 4, 5 seeds each, back to back, had
-# 37 GCS ticks over 0.1 s late and flew 1.034 / 1.084 x the bound at nice 0, 6 and 1.011 /
-# 1.023 at nice 5.
-CHILD_NICE = 5
 
 
 class LaunchError(UserError):
@@ -66,13 +57,11 @@ class LaunchError(UserError):
     """
 
 
-def _child_setup(nice: int) -> None:  # runs in the child between fork and exec
+def _die_with_parent() -> None:  # runs in the child between fork and exec
     try:
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
     except OSError:
         pass
-    if nice:
-        os.nice(nice)
 
 
 @dataclass
@@ -123,7 +112,6 @@ class Launcher:
     router_connect: tuple[str, ...] = ()
     zenoh_config: Path | None = None  # the router's zenoh config; role configs sit next to it
     listen_port: int | None = None  # the router's port on 127.0.0.1 (None: a free one)
-    child_nice: int = CHILD_NICE  # how much nicer than this process the children run
 
     def __post_init__(self) -> None:
         self.log_dir.mkdir(parents=True, exist_ok=True)
@@ -175,7 +163,7 @@ class Launcher:
                 stdout=err,
                 stderr=subprocess.STDOUT,
                 env=env,
-                preexec_fn=functools.partial(_child_setup, self.child_nice),
+                preexec_fn=_die_with_parent,
             )
         child = Child(name, proc, path, instance=instance)
         self.children.append(child)
