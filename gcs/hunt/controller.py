@@ -154,7 +154,7 @@ class HuntController:
     of the vehicle ``attitude_lag_s`` later, so the vehicle flies the reference that late;
     the cascade PI compares it against the position and velocity set-points of
     ``reference_delay_s`` ago (default: the lag less the strategy's own
-    ``feedforward_lead_s``, 0.3 - 0.1 = 0.2 s; horizontal axes only, the tilt is what
+    ``feedforward_lead_s``, 0.3 - 0.12 = 0.18 s; horizontal axes only, the tilt is what
     lags) rather than fight the feed-forward. Without
     the delay the PI pushes the lagging vehicle ahead and it overshoots each vertex by
     ~0.35 m (single-vehicle harness, 6 m at 5 m/s^2); with it by 0.03 m.

@@ -102,14 +102,19 @@ class PSOStrategyConfig:
     # 1.024 / 1.028 / 1.045 / 1.030 -> 1.021 / 1.022 / 1.038 / 1.026 in attitude control) and
     # 12-30 % smoother (RMS jerk), for 0.2 s more to capture on Figs. 5-7 (0.3 s less on 4)
     jerk_time_s: float = field(default=0.7, metadata={"ge": 0.0})
-    feedforward_lead_s: float = field(default=0.1, metadata={"ge": 0.0})
-    # The vertical acceleration is collective thrust: in position control it lags by the
-    # motor's time constant (SIH T_TAU 0.05 s), not the tilt's, and sampled 0.1 s ahead it
-    # led the horizontal by ~0.1 s: the hunters climbed first and bowed 0.23 m off the
-    # straight line (Fig. 5, every hunter). 0.05 s (in-process, 5 seeds, Figs. 4-7 length /
-    # bound 0.977 / 1.011 / 1.019 / 1.018 -> 0.977 / 1.008 / 1.018 / 1.017; 0.03 s flew the
-    # same). None: the horizontal lead, which attitude control flies best with (the GCS's
-    # own vertical PI: 0.05 s there gave 1.026 / 1.036 on Figs. 5-6 against 1.022 / 1.032);
+    # The horizontal lead: 0.12 s (was 0.1) flew in-process Figs. 4-7 at 0.979 / 1.008 /
+    # 1.016 / 1.016 x the bound against 0.977 / 1.008 / 1.017 / 1.017, 2-7 % smoother,
+    # 0.05 s later to capture; SITL (speed 2) Fig. 6 1.017 against 1.020, attitude control
+    # level (in-process 1.022 / 1.021 / 1.030 / 1.026).
+    feedforward_lead_s: float = field(default=0.12, metadata={"ge": 0.0})
+    # The vertical acceleration is collective thrust: in position control it follows within
+    # the motor's time constant (SIH T_TAU 0.05 s), not the tilt's. With the horizontal lead
+    # the climbing hunters tracked vertically to 0.05 m while they lagged 0.35 m
+    # horizontally, so they climbed first and bowed 0.23 m off the straight line (Fig. 5,
+    # every hunter). 0.05 s (in-process, 5 seeds, Figs. 4-7 length / bound 0.977 / 1.011 /
+    # 1.019 / 1.018 -> 0.977 / 1.008 / 1.018 / 1.017; 0.03 s flew the same). None: the
+    # horizontal lead, which attitude control flies best with (the GCS's own vertical PI:
+    # 0.05 s there gave 1.026 / 1.036 on Figs. 5-6 against 1.022 / 1.032);
     # mission.strategies.make_strategy picks it by control mode.
     feedforward_lead_z_s: float | None = field(default=0.05, metadata={"ge": 0.0})
     feedforward: VehicleFeedForward | None = field(default_factory=VehicleFeedForward)

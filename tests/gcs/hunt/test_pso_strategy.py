@@ -235,11 +235,11 @@ def test_a_moving_target_is_intercepted_where_its_vertex_will_be():
 
 
 def test_feed_forward_leads_the_tilt_horizontally_and_the_motors_vertically():
-    # The acceleration is sampled ahead on the trajectory: by the tilt's lag (0.1 s) in x, y
+    # The acceleration is sampled ahead on the trajectory: by the tilt's lag (0.12 s) in x, y
     # and by the motors' (0.05 s) in z, so a climbing hunter does not rise before it moves
     # out (in position control that bowed Fig. 5's paths 0.23 m off the straight line).
     cfg = PSOStrategyConfig(avoidance=None, guard=None, replan_period=None)
-    assert (cfg.feedforward_lead_s, cfg.feedforward_lead_z_s) == (0.1, 0.05)
+    assert (cfg.feedforward_lead_s, cfg.feedforward_lead_z_s) == (0.12, 0.05)
     strategy = PSOStrategy(cfg, seed=2)
     hunters = [HunterState(i + 1, FIG5_STARTS[i]) for i in range(4)]
     strategy.step(0.0, hunters, _static(0.0), [])
@@ -247,13 +247,13 @@ def test_feed_forward_leads_the_tilt_horizontally_and_the_motors_vertically():
     sps = strategy.step(t, hunters, _static(t), [])
     for i, sp in enumerate(sps):
         traj, tau = strategy.plan.trajectories[i], t - strategy.plan.start(i)
-        np.testing.assert_allclose(sp.acceleration[:2], traj.sample(tau + 0.1)[2][:2])
+        np.testing.assert_allclose(sp.acceleration[:2], traj.sample(tau + 0.12)[2][:2])
         assert sp.acceleration[2] == pytest.approx(traj.sample(tau + 0.05)[2][2])
-        # the lead matters here: 0.05 s more is a different vertical acceleration
-        assert abs(traj.sample(tau + 0.1)[2][2] - sp.acceleration[2]) > 0.1
+        # the lead matters here: the horizontal one is a different vertical acceleration
+        assert abs(traj.sample(tau + 0.12)[2][2] - sp.acceleration[2]) > 0.1
     same = PSOStrategy(PSOStrategyConfig(avoidance=None, guard=None, replan_period=None,
                                          feedforward_lead_z_s=None), seed=2)
     same.step(0.0, hunters, _static(0.0), [])
     sp = same.step(t, hunters, _static(t), [])[1]
     traj, tau = same.plan.trajectories[1], t - same.plan.start(1)
-    np.testing.assert_allclose(sp.acceleration, traj.sample(tau + 0.1)[2])
+    np.testing.assert_allclose(sp.acceleration, traj.sample(tau + 0.12)[2])
