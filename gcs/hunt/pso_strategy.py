@@ -577,16 +577,15 @@ class PSOStrategy:
         pos_sp = np.empty((n, 3))
         vel_sp = np.empty((n, 3))
         acc_sp = np.empty((n, 3))
+        # the tilt (x, y) and the thrust (z) take this long to follow: ask for them early
+        lead_xy = cfg.feedforward_lead_s
+        lead_z = lead_xy if cfg.feedforward_lead_z_s is None else cfg.feedforward_lead_z_s
         for i, traj in enumerate(plan.trajectories):
             tau = t - plan.start(i)
             if tau < traj.duration:
                 pos_sp[i], vel_sp[i], acc_sp[i] = traj.sample(tau)
-                if cfg.feedforward_lead_s > 0.0:
-                    # the tilt takes this long to follow: ask for the acceleration early
-                    acc_sp[i, :2] = traj.sample(tau + cfg.feedforward_lead_s)[2][:2]
-                lead_z = cfg.feedforward_lead_z_s
-                if lead_z is None:
-                    lead_z = cfg.feedforward_lead_s
+                if lead_xy > 0.0:
+                    acc_sp[i, :2] = traj.sample(tau + lead_xy)[2][:2]
                 if lead_z > 0.0:
                     acc_sp[i, 2] = traj.sample(tau + lead_z)[2][2]
             else:  # arrived: track the live vertex

@@ -17,9 +17,7 @@ pytestmark = pytest.mark.timeout(240)
 def _scenario(arena: str, speed: float | None = None):
     d = load_scenario(find_scenario("fig5")).to_dict()
     d["arena"]["name"] = arena
-    if speed is not None:
-        d["speed_factor"] = speed
-    return scenario_from_dict(d, f"fig5-{arena}")
+    return scenario_from_dict(d, f"fig5-{arena}").with_overrides(speed_factor=speed)
 
 
 async def _fly(tmp_path, loss: float, jitter_s: float, seed: int, speed: float | None = None):
