@@ -94,6 +94,7 @@ GCS_MESSAGE_RATES = {
     mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 5.0,
     mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 2.0,
     mavlink.MAVLINK_MSG_ID_ALTITUDE: 1.0,
+    mavlink.MAVLINK_MSG_ID_HIGHRES_IMU: 0.0,  # PX4 onboard: 50 Hz; the hunt reads no IMU
 }
 
 _LANDED = {
