@@ -414,6 +414,10 @@ def _summary(report: dict, out: Path) -> None:
         lost = report.get("picture_lost_s", 0.0)
         extra = f", {lost:.1f} s without a picture" if lost else ""
         print(f"{len(faults)} fault(s): {', '.join(kinds)}{extra} (see report.json)")
+    late = report.get("late_ticks", 0)
+    if late:
+        print(f"the GCS ticked late {late} time(s), up to {report['max_tick_gap_s']:.2f} s "
+              "between set-points: the machine is short of CPU (a lower --speed helps)")
     print(f"report, trajectories and plots in {out}/")
 
 

@@ -37,6 +37,8 @@ Phase = Literal["idle", "takeoff", "approach", "hunt", "captured", "landing", "l
 Outcome = Literal["captured", "not_captured", "aborted"]
 
 POSITION_RATE_HZ = POSITION_SETPOINT_RATE_HZ  # the GCS's control tick, simulation Hz
+# A hunt tick this long (simulation s) after the last one is late: five position ticks.
+LATE_TICK_S = 0.1
 ATTITUDE_RATE_HZ = ATTITUDE_SETPOINT_RATE_HZ
 TAKEOFF_ALTITUDE_M = 2.0
 START_TOLERANCE_M = 0.15
@@ -65,6 +67,8 @@ class FlightResult:
     outcome: Outcome = "not_captured"
     faults: tuple[Fault, ...] = ()
     picture_lost_s: float = 0.0  # simulation s of the hunt flown without a fresh target
+    late_ticks: int = 0  # hunt ticks that came LATE_TICK_S or more after the one before
+    max_tick_gap_s: float = 0.0  # the longest simulation time between two hunt ticks
 
 
 class CaptureMonitor:
@@ -127,6 +131,8 @@ class HuntMission:
         self.errors = np.full(len(self.sysids), np.nan)  # to each hunter's goal, m
         self.faults: list[Fault] = []
         self.picture_lost_s = 0.0
+        self.late_ticks = 0
+        self.max_tick_gap_s = 0.0
         self.aborted = False
         self._linked: dict[int, bool] = {}
         self._picture_ok = True
@@ -176,6 +182,19 @@ class HuntMission:
         self.phase, self.errors = phase, errors
         if self.on_progress:
             self.on_progress(Progress(phase, t, errors))
+
+    def _time_tick(self, gap: float) -> None:
+        """Count a hunt tick that came late: the GCS was short of CPU (SITL: the vehicles'
+        clock ran on), and every vehicle flew its last set-point for ``gap`` s."""
+        self.max_tick_gap_s = max(self.max_tick_gap_s, gap)
+        if gap < LATE_TICK_S:
+            return
+        self.late_ticks += 1
+        if self.late_ticks == 1:
+            log.warning(
+                "the GCS ticked %.2f s late: the vehicles flew stale set-points "
+                "(the machine is short of CPU: a lower --speed helps)", gap
+            )
 
     async def takeoff(self, altitude: float = TAKEOFF_ALTITUDE_M) -> None:
         """Arm every vehicle and take off to ``altitude`` (m above home)."""
@@ -235,6 +254,7 @@ class HuntMission:
         nan3 = np.full(3, np.nan)
         while True:
             t = backend.now()
+            self._time_tick(t - t_prev)
             live = self._live(t)
             hunters, p, v = self._snapshot()
             target = backend.target()
@@ -319,6 +339,8 @@ class HuntMission:
             outcome=outcome,
             faults=tuple(self.faults),
             picture_lost_s=self.picture_lost_s,
+            late_ticks=self.late_ticks,
+            max_tick_gap_s=self.max_tick_gap_s,
         )
 
 

@@ -277,9 +277,10 @@ def write_outputs(
     """report.json, trajectories.csv and the plots into the output folder; the report.
 
     The report adds to :func:`build_report` how the run ended: ``outcome``
-    (captured, not_captured, aborted), ``faults`` (what, sysid, t, detail) and
-    ``picture_lost_s``. A run that ended before its first frame gets a report of
-    those alone.
+    (captured, not_captured, aborted), ``faults`` (what, sysid, t, detail),
+    ``picture_lost_s``, and how late the GCS ticked: ``late_ticks`` (hunt ticks
+    ``mission.hunt.LATE_TICK_S`` or more after the one before) and ``max_tick_gap_s``.
+    A run that ended before its first frame gets a report of those alone.
     """
     options.out_dir.mkdir(parents=True, exist_ok=True)
     if len(result.recording):
@@ -293,6 +294,8 @@ def write_outputs(
     report["outcome"] = result.outcome
     report["faults"] = [f.as_dict() for f in result.faults]
     report["picture_lost_s"] = round(result.picture_lost_s, 3)
+    report["late_ticks"] = result.late_ticks
+    report["max_tick_gap_s"] = round(result.max_tick_gap_s, 3)
     write_report_json(report, options.out_dir / "report.json")
     write_trajectories_csv(result.recording, options.out_dir / "trajectories.csv")
     if options.plots and len(result.recording):

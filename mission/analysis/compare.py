@@ -18,6 +18,8 @@ one at a time in this process (they start their own processes and ports). Seeds 
   that have one (the bounds differ between seeds only by where the hunters were at the hunt
   start); ``length_over_bound_mean``: the mean over runs of length / bound;
 - ``min_separation_m_min``: the smallest over the runs; ``collisions``: the sum;
+- ``late_ticks``: the sum of the runs' hunt ticks that came late (the GCS was short of CPU;
+  SITL only, 0 in-process): a row with many flew stale set-points, not the strategy;
 - ``paper_total_path_length_m``: :data:`mission.analysis.report.PAPER_TOTAL_LENGTH_M` for
   the scenario and strategy, None where the paper gives none.
 
@@ -233,6 +235,7 @@ def aggregate(reports: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
             "min_separation_m_min": _round(min(seps)) if seps else None,
             "collisions": int(sum(int(r.get("collisions", 0)) for r in rs)),
             "rms_jerk_m_s3_mean": _mean(r.get("rms_jerk_m_s3") for r in rs),
+            "late_ticks": int(sum(int(r.get("late_ticks", 0)) for r in rs)),
             "paper_total_path_length_m": PAPER_TOTAL_LENGTH_M.get((scenario, strategy)),
         }
         assert tuple(row) == COMPARE_KEYS

@@ -194,6 +194,7 @@ COMPARE_KEYS: tuple[str, ...] = (
     "min_separation_m_min",
     "collisions",
     "rms_jerk_m_s3_mean",
+    "late_ticks",
     "paper_total_path_length_m",
 )
 
@@ -213,6 +214,7 @@ TABLE_COLUMNS: tuple[tuple[str, str], ...] = (
     ("min sep m", "min_separation_m_min"),
     ("collisions", "collisions"),
     ("rms jerk m/s3", "rms_jerk_m_s3_mean"),
+    ("late ticks", "late_ticks"),
     ("paper m", "paper_total_path_length_m"),
 )
 TABLE_DIGITS = 3  # the rows' floats are rounded to this many decimals: the table shows them

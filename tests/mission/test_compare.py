@@ -25,6 +25,7 @@ EXPECTED_KEYS = {
     "min_separation_m_min",
     "collisions",
     "rms_jerk_m_s3_mean",
+    "late_ticks",
     "paper_total_path_length_m",
 }
 
@@ -80,6 +81,7 @@ def test_compare_writes_the_three_files_with_exactly_the_keys(compared):
         slack = 4 * 0.3 / r["lower_bound_m"]
         assert 1.0 - slack <= r["length_over_bound_mean"] < 1.1
         assert r["rms_jerk_m_s3_mean"] > 0
+        assert r["late_ticks"] == 0  # lockstep: the clock waits for the GCS
     assert back[0]["paper_total_path_length_m"] == 26.30  # fig4 pso
     assert back[1]["paper_total_path_length_m"] == 36.00  # fig4 flocking
     assert back[3]["paper_total_path_length_m"] is None  # fig5 flocking: not in the paper
@@ -116,7 +118,8 @@ def test_text_table_is_the_same_table():
              "min_separation_m": 2.5, "collisions": 0, "rms_jerk_m_s3": 3.0},
             {"scenario": "fig4", "strategy": "pso", "captured": False, "capture_time_s": None,
              "total_path_length_m": 20.0, "lower_bound_m": 17.44, "capture_time_bound_s": 2.87,
-             "min_separation_m": 2.0, "collisions": 1, "rms_jerk_m_s3": 5.0},
+             "min_separation_m": 2.0, "collisions": 1, "rms_jerk_m_s3": 5.0,
+             "late_ticks": 3},
         ]
     )
     (row,) = rows
@@ -126,11 +129,13 @@ def test_text_table_is_the_same_table():
     assert row["total_path_length_m_sd"] == pytest.approx(1.414, abs=1e-12)
     assert row["length_over_bound_mean"] == round((18 / 17.44 + 20 / 17.44) / 2, 3)
     assert row["min_separation_m_min"] == 2.0 and row["rms_jerk_m_s3_mean"] == 4.0
+    assert row["late_ticks"] == 3  # summed; a report without the key counts none
     assert row["paper_total_path_length_m"] == 26.30
     text = format_table(rows).splitlines()
     assert text[2].split() == [
         "fig4", "pso", "2", "1", "4.000", "0.000", "19.000", "1.414", "17.440",
-        f"{row['length_over_bound_mean']:.3f}", "2.870", "2.000", "1", "4.000", "26.300",
+        f"{row['length_over_bound_mean']:.3f}", "2.870", "2.000", "1", "4.000", "3",
+        "26.300",
     ]
 
 

@@ -1,0 +1,54 @@
+"""A GCS that ticks late (short of CPU: in SITL the vehicles' clock runs on without it) is
+counted in the result, the report and the run's summary, not left to be found in the CSV."""
+
+from __future__ import annotations
+
+import asyncio
+
+from mission.backends.inprocess import InProcessBackend
+from mission.cli import _summary
+from mission.hunt import LATE_TICK_S, HuntMission
+from mission.scenario import find_scenario, load_scenario
+
+STALL_S = 0.3  # simulation s the stalled tick lets pass: fifteen position ticks
+
+
+class StallingBackend(InProcessBackend):
+    """In-process, but one advance lets STALL_S pass, as the MAVLink backend's clock does
+    when the GCS process got no CPU for STALL_S / speed wall seconds."""
+
+    stall_after: float | None = None
+
+    async def advance(self, dt: float) -> None:
+        if self.stall_after is not None and self.now() >= self.stall_after:
+            self.stall_after, dt = None, STALL_S
+        await super().advance(dt)
+
+
+def test_a_stalled_hunt_tick_is_counted_and_reported(tmp_path, capsys):
+    scenario = load_scenario(find_scenario("fig4"))
+    backend = StallingBackend(
+        scenario.world_description(), scenario.vehicles.homes, scenario.vehicles.params
+    )
+    mission = HuntMission(scenario, backend)
+
+    async def fly():
+        await mission.takeoff()
+        await mission.fly_to_starts()
+        backend.stall_after = backend.now() + 1.0  # mid-hunt
+        await mission.hunt()
+
+    asyncio.run(fly())
+    result = mission.result()
+    assert result.captured
+    assert result.late_ticks == 1  # the 50 Hz ticks around it are not late
+    assert abs(result.max_tick_gap_s - STALL_S) < 1e-6 and STALL_S > LATE_TICK_S
+
+    report = {
+        "scenario": "fig4", "captured": True, "capture_time_s": result.capture_time_s,
+        "total_path_length_m": 18.0, "lower_bound_m": 17.5, "collisions": 0,
+        "min_separation_m": 2.0, "faults": [], "late_ticks": result.late_ticks,
+        "max_tick_gap_s": result.max_tick_gap_s,
+    }
+    _summary(report, tmp_path)
+    assert "the GCS ticked late 1 time(s), up to 0.30 s" in capsys.readouterr().out
