@@ -417,7 +417,7 @@ def _summary(report: dict, out: Path) -> None:
     late = report.get("late_ticks", 0)
     if late:
         print(f"the GCS ticked late {late} time(s), up to {report['max_tick_gap_s']:.2f} s "
-              "between set-points: the machine is short of CPU (a lower --speed helps)")
+              "between set-points (many: the machine is short of CPU, a lower --speed helps)")
     print(f"report, trajectories and plots in {out}/")
 
 

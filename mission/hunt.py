@@ -37,8 +37,10 @@ Phase = Literal["idle", "takeoff", "approach", "hunt", "captured", "landing", "l
 Outcome = Literal["captured", "not_captured", "aborted"]
 
 POSITION_RATE_HZ = POSITION_SETPOINT_RATE_HZ  # the GCS's control tick, simulation Hz
-# A hunt tick this long (simulation s) after the last one is late: five position ticks.
+# A hunt tick this long (simulation s) after the last one is late: at least one 20 Hz
+# position tick (four 50 Hz attitude ticks) missed. Warned of when it happens this often.
 LATE_TICK_S = 0.1
+LATE_TICKS_WARN = 10
 ATTITUDE_RATE_HZ = ATTITUDE_SETPOINT_RATE_HZ
 TAKEOFF_ALTITUDE_M = 2.0
 START_TOLERANCE_M = 0.15
@@ -190,10 +192,11 @@ class HuntMission:
         if gap < LATE_TICK_S:
             return
         self.late_ticks += 1
-        if self.late_ticks == 1:
+        if self.late_ticks == LATE_TICKS_WARN:
             log.warning(
-                "the GCS ticked %.2f s late: the vehicles flew stale set-points "
-                "(the machine is short of CPU: a lower --speed helps)", gap
+                "the GCS has ticked late %d times (the latest %.2f s after the one before): "
+                "the vehicles flew stale set-points; the machine is short of CPU, a lower "
+                "--speed helps", self.late_ticks, gap
             )
 
     async def takeoff(self, altitude: float = TAKEOFF_ALTITUDE_M) -> None:

@@ -147,8 +147,8 @@ def test_compare_rejects_bad_arguments(capsys):
 
 
 def test_speed_reaches_every_run_and_is_kept_over_the_attitude_cap(tmp_path):
-    # SITL comparisons at the speed the machine holds: four vehicles at speed 4 take both
-    # cores here and the GCS's ticks come late; --speed 2 flies every run at 2
+    # SITL comparisons at the speed the machine holds (a loaded one: the GCS's ticks come
+    # late, the report's late_ticks say so); --speed 2 flies every run at 2
     from mission.analysis.compare import load_run_scenario, plan_runs
     from mission.run import ATTITUDE_MAX_SPEED
 

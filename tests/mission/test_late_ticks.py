@@ -10,7 +10,7 @@ from mission.cli import _summary
 from mission.hunt import LATE_TICK_S, HuntMission
 from mission.scenario import find_scenario, load_scenario
 
-STALL_S = 0.3  # simulation s the stalled tick lets pass: fifteen position ticks
+STALL_S = 0.3  # simulation s the stalled tick lets pass: six 20 Hz position ticks
 
 
 class StallingBackend(InProcessBackend):
