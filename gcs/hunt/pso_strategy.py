@@ -122,6 +122,10 @@ class PSOStrategyConfig:
     # velocity feed-forward towards the live vertex, at most arrive_speed_max; 0: off.
     arrive_gain: float = field(default=1.0, metadata={"ge": 0.0})
     arrive_speed_max: float = field(default=1.0, metadata={"ge": 0.0})
+    # Static target: the hunters that start at rest and would arrive before the last one
+    # fly their paths slower, to arrive with it (:func:`synchronized`). Capture waits for
+    # the last hunter anyway; the others' jerk falls with the cube of the slow-down.
+    synchronize_arrival: bool = True
 
 
 @dataclass(frozen=True, eq=False)
@@ -166,6 +170,29 @@ CHECK_HOLD_S = 1.0  # ... and the vertex this long after arrival
 # core (swarm20 in SITL)
 CHECK_INTERVAL_S = 0.2
 SWEEP_MAX_S = 6.0  # the swept volumes look at most this far ahead
+
+
+AT_REST_MPS = 0.1  # a trajectory starting slower than this starts at rest (may be stretched)
+STATIC_TARGET_MPS = 0.05  # a target slower than this is static: arrival times are free
+
+
+def synchronized(
+    trajectories: dict[int, Trajectory],
+    kept: dict[int, float],
+    target_velocity: np.ndarray,
+) -> dict[int, Trajectory]:
+    """The fresh ``trajectories`` (by hunter) stretched in time to arrive with the last of
+    them and of the ``kept`` ones (remaining flight time of each, s), when the target is
+    static; those that start moving are left as they are (a stretch would slow their
+    start). The formation closes all at once, and every early hunter flies the same path
+    with less speed, acceleration and jerk (:meth:`Trajectory.stretched`)."""
+    if float(np.linalg.norm(target_velocity)) >= STATIC_TARGET_MPS or not trajectories:
+        return trajectories
+    last = max([tr.duration for tr in trajectories.values()] + list(kept.values()))
+    return {
+        i: tr.stretched(last) if float(tr.speed[0]) < AT_REST_MPS else tr
+        for i, tr in trajectories.items()
+    }
 
 
 def _centre3(o: Obstacle) -> np.ndarray:
@@ -510,6 +537,10 @@ class PSOStrategy:
         keep &= ~locked
         todo = np.flatnonzero(~keep & ~locked)
         paths, trajs, iterations = self._plan_some(todo, pos, vel, goals, target, obstacles)
+        if cfg.synchronize_arrival:
+            kept = {int(i): old.start(int(i)) + old.trajectories[int(i)].duration - t
+                    for i in np.flatnonzero(keep)} if old is not None else {}
+            trajs = synchronized(trajs, kept, target.velocity)
         starts = np.full(n, float(t))
         all_paths: list[PlannedPath] = []
         trajectories: list[Trajectory] = []

@@ -39,6 +39,7 @@ centimetres of the start at about ``v_start``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -146,6 +147,20 @@ class Trajectory:
     @property
     def length(self) -> float:
         return float(self.arc[-1])
+
+    def stretched(self, duration: float) -> Trajectory:
+        """The same path flown slower, to take ``duration`` (>= this one's): time scaled by
+        ``k = duration / self.duration``, so at ``t`` it is where this one is at ``t / k``,
+        with the speed / k, the acceleration / k^2 and the jerk / k^3 (the jerk window
+        grows k times). The start speed is divided by k too: stretch only a trajectory that
+        starts at rest. Shorter ``duration``: this one unchanged (limits are not raised)."""
+        k = duration / self.duration if self.duration > 0.0 else 1.0
+        if self.curve is None or not k > 1.0:
+            return self
+        return dataclasses.replace(
+            self, times=self.times * k, speed=self.speed / k,
+            tangential=self.tangential / (k * k), window=self.window * k, shift=self.shift * k,
+        )
 
     def _law(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The (unsmoothed) profile at ``t``: arc s, speed v, tangential acceleration a and

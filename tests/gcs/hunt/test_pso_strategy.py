@@ -257,3 +257,31 @@ def test_feed_forward_leads_the_tilt_horizontally_and_the_motors_vertically():
     sp = same.step(t, hunters, _static(t), [])[1]
     traj, tau = same.plan.trajectories[1], t - same.plan.start(1)
     np.testing.assert_allclose(sp.acceleration, traj.sample(tau + 0.12)[2])
+
+
+@pytest.mark.parametrize("synchronize", [True, False])
+def test_hunters_that_start_at_rest_arrive_together_at_a_static_target(synchronize):
+    strategy = PSOStrategy(PSOStrategyConfig(synchronize_arrival=synchronize), seed=3)
+    hunters = [HunterState(i + 1, FIG5_STARTS[i], np.zeros(3)) for i in range(4)]
+    strategy.step(0.0, hunters, _static(0.0), [])
+    plan = strategy.plan
+    durations = np.array([tr.duration for tr in plan.trajectories])
+    lengths = np.array([p.length for p in plan.paths])
+    assert np.ptp(lengths) > 0.5  # Fig. 5: paths of 5.83 m (three) and 6.56 m
+    if synchronize:
+        np.testing.assert_allclose(durations, durations.max(), rtol=1e-9)
+    else:
+        assert np.ptp(durations) > 0.2
+    # the last one is not slowed: capture takes no longer
+    unsynced = PSOStrategy(PSOStrategyConfig(synchronize_arrival=False), seed=3)
+    unsynced.step(0.0, hunters, _static(0.0), [])
+    assert durations.max() == pytest.approx(
+        max(tr.duration for tr in unsynced.plan.trajectories), rel=1e-9)
+
+
+def test_a_moving_target_keeps_each_hunters_own_arrival():
+    strategy = PSOStrategy(seed=3)
+    hunters = [HunterState(i + 1, FIG5_STARTS[i], np.zeros(3)) for i in range(4)]
+    strategy.step(0.0, hunters, _circle(0.0), [])
+    durations = [tr.duration for tr in strategy.plan.trajectories]
+    assert np.ptp(durations) > 0.2  # intercepts: the arrival decides where the vertex is

@@ -207,3 +207,22 @@ def test_jerk_window_from_a_moving_start_is_continuous():
     t = np.linspace(0.0, traj.duration, 3001)
     pos, vel, _ = traj.sample(t)
     np.testing.assert_allclose(np.gradient(pos, t[1] - t[0], axis=0)[2:-2], vel[2:-2], atol=5e-3)
+
+
+def test_stretched_flies_the_same_path_slower_to_the_given_duration():
+    _, traj = _jerk_limited()
+    k = 1.5
+    slow = traj.stretched(k * traj.duration)
+    assert slow.duration == pytest.approx(k * traj.duration)
+    t = np.linspace(0.0, slow.duration + 0.2, 801)
+    p, v, a = slow.sample(t)
+    p0, v0, a0 = traj.sample(t / k)
+    np.testing.assert_allclose(p, p0, atol=1e-12)
+    np.testing.assert_allclose(v, v0 / k, atol=1e-12)
+    np.testing.assert_allclose(a, a0 / k**2, atol=1e-12)
+    # the peak jerk falls with k^3: the window grows k times as the acceleration falls k^2
+    h = t[1] - t[0]
+    jerk = np.linalg.norm(np.diff(a, axis=0), axis=1).max() / h
+    assert jerk <= 2.0 * 5.0 / 0.3 / k**3 * 1.01
+    np.testing.assert_allclose(p[-1], [1.0, 1.0, 4.0], atol=1e-12)
+    assert traj.stretched(0.5 * traj.duration) is traj  # never faster than planned
