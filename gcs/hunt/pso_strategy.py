@@ -560,12 +560,14 @@ class PSOStrategy:
                 all_paths.append(paths[i])
         self.replans += 1
         log.info(
-            "replan %d at t=%.2f: %d obstacle(s), hunters %s re-planned, lengths %s m",
+            "replan %d at t=%.2f: %d obstacle(s), hunters %s re-planned, lengths %s m, "
+            "flight times %s s",
             self.replans,
             t,
             len(obstacles),
             [sysids[i] for i in todo],
             [round(paths[int(i)].length, 2) for i in todo],
+            [round(trajectories[int(i)].duration, 2) for i in todo],
         )
         return HuntPlan(
             time=float(t),
