@@ -8,9 +8,11 @@ in-process models. The approach is recorded but not counted in the metrics
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import logging
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Literal
 
@@ -56,6 +58,21 @@ class Progress:
     phase: Phase
     t: float  # simulation s since the phase began
     errors: np.ndarray  # (N,) distance of each hunter to its goal (start or vertex)
+
+
+@contextlib.contextmanager
+def frozen_heap() -> Iterator[None]:
+    """Collect, then freeze what is alive (imports, fleet, strategy) for the duration: the
+    cyclic collector's full passes during the hunt then scan only what the hunt allocates.
+    A full pass over everything took 53 ms of the GCS (0.2 s of simulation at speed 4, every
+    vehicle on a stale set-point: Fig. 4 in SITL flew 1.395 x the bound after two such
+    stalls). The collection here runs while the hunters hold at their starts."""
+    gc.collect()
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
 
 
 @dataclass
@@ -244,6 +261,10 @@ class HuntMission:
 
     async def hunt(self) -> bool:
         """Hunt until capture + hold (static target) or the time limit; True if captured."""
+        with frozen_heap():
+            return await self._hunt()
+
+    async def _hunt(self) -> bool:
         scenario, backend, rec = self.scenario, self.backend, self.recording
         controller = HuntController(self.strategy, self.control)
         controller.reset()

@@ -4,6 +4,7 @@ counted in the result, the report and the run's summary, not left to be found in
 from __future__ import annotations
 
 import asyncio
+import gc
 
 from mission.backends.inprocess import InProcessBackend
 from mission.cli import _summary
@@ -18,10 +19,12 @@ class StallingBackend(InProcessBackend):
     when the GCS process got no CPU for STALL_S / speed wall seconds."""
 
     stall_after: float | None = None
+    frozen_at_stall: int | None = None
 
     async def advance(self, dt: float) -> None:
         if self.stall_after is not None and self.now() >= self.stall_after:
             self.stall_after, dt = None, STALL_S
+            self.frozen_at_stall = gc.get_freeze_count()
         await super().advance(dt)
 
 
@@ -43,6 +46,10 @@ def test_a_stalled_hunt_tick_is_counted_and_reported(tmp_path, capsys):
     assert result.captured
     assert result.late_ticks == 1  # the 50 Hz ticks around it are not late
     assert abs(result.max_tick_gap_s - STALL_S) < 1e-6 and STALL_S > LATE_TICK_S
+    # one cause of such stalls, a full pass of the cyclic collector over the whole heap
+    # (~90 ms for 135k objects here), is taken off the hunt: what lived before it is frozen
+    assert backend.frozen_at_stall is not None and backend.frozen_at_stall > 10_000
+    assert gc.get_freeze_count() == 0  # and given back after it
 
     report = {
         "scenario": "fig4", "captured": True, "capture_time_s": result.capture_time_s,
