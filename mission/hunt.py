@@ -8,11 +8,10 @@ in-process models. The approach is recorded but not counted in the metrics
 
 from __future__ import annotations
 
-import contextlib
 import gc
 import logging
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -60,19 +59,15 @@ class Progress:
     errors: np.ndarray  # (N,) distance of each hunter to its goal (start or vertex)
 
 
-@contextlib.contextmanager
-def frozen_heap() -> Iterator[None]:
-    """Collect, then freeze what is alive (imports, fleet, strategy) for the duration: the
-    cyclic collector's full passes during the hunt then scan only what the hunt allocates.
-    A full pass over everything took 53 ms of the GCS (0.2 s of simulation at speed 4, every
-    vehicle on a stale set-point: Fig. 4 in SITL flew 1.395 x the bound after two such
-    stalls). The collection here runs while the hunters hold at their starts."""
+def freeze_heap() -> None:
+    """Collect, then freeze what is alive (imports, fleet, strategy) until ``gc.unfreeze``:
+    the cyclic collector's full passes then scan only what was allocated since. A full pass
+    over the GCS's ~135k live objects takes ~90 ms, 0.35 s of simulation at speed 4 with
+    every vehicle on a stale set-point. The collection itself holds the event loop while
+    the vehicles' telemetry queues: done as the approach starts, the approach catches up
+    (at the hunt's start it showed as a 0.3-0.7 s late tick in every SITL run)."""
     gc.collect()
     gc.freeze()
-    try:
-        yield
-    finally:
-        gc.unfreeze()
 
 
 @dataclass
@@ -223,7 +218,9 @@ class HuntMission:
         await self.backend.takeoff_all(altitude)
 
     async def fly_to_starts(self, timeout_s: float = APPROACH_TIMEOUT_S) -> None:
-        """Offboard position flight to the scenario's start points (not counted)."""
+        """Offboard position flight to the scenario's start points (not counted). The heap
+        is frozen from here to the end of the hunt (:func:`freeze_heap`)."""
+        freeze_heap()
         backend, rec, starts = self.backend, self.recording, self.starts
         cmds: dict[int, Command] = {
             s: PositionCommand(starts[i], np.zeros(3), np.zeros(3), None)
@@ -261,8 +258,10 @@ class HuntMission:
 
     async def hunt(self) -> bool:
         """Hunt until capture + hold (static target) or the time limit; True if captured."""
-        with frozen_heap():
+        try:
             return await self._hunt()
+        finally:
+            gc.unfreeze()  # frozen by fly_to_starts
 
     async def _hunt(self) -> bool:
         scenario, backend, rec = self.scenario, self.backend, self.recording
@@ -344,6 +343,7 @@ class HuntMission:
         A vehicle that does not land is a fault in the report; the others land anyway.
         """
         log.info("phase land")
+        gc.unfreeze()  # a mission that did not get to hunt() (a fault in the approach)
         self.phase = "landing"
         try:
             await self.backend.land_all()

@@ -44,7 +44,7 @@ def test_a_stalled_hunt_tick_is_counted_and_reported(tmp_path, capsys):
     asyncio.run(fly())
     result = mission.result()
     assert result.captured
-    assert result.late_ticks == 1  # the 50 Hz ticks around it are not late
+    assert result.late_ticks == 1  # the 20 Hz ticks around it are not late
     assert abs(result.max_tick_gap_s - STALL_S) < 1e-6 and STALL_S > LATE_TICK_S
     # one cause of such stalls, a full pass of the cyclic collector over the whole heap
     # (~90 ms for 135k objects here), is taken off the hunt: what lived before it is frozen
