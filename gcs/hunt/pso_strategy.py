@@ -126,6 +126,12 @@ class PSOStrategyConfig:
     # fly their paths slower, to arrive with it (:func:`synchronized`). Capture waits for
     # the last hunter anyway; the others' jerk falls with the cube of the slow-down.
     synchronize_arrival: bool = True
+    # A detour's bends slow its flight (the curvature limit): a hunter whose trajectory
+    # takes more than bend_loss_s over a straight line of its length gets up to
+    # plan_attempts PSO runs, and flies the fastest. Fig. 6, 60 plans: the bend loss was
+    # 0.2-0.83 s (median 0.32; one slowest hunter took 4.2 s, SITL captured at 4.74 s).
+    plan_attempts: int = field(default=3, metadata={"ge": 1})
+    bend_loss_s: float = field(default=0.4, metadata={"ge": 0.0})
 
 
 @dataclass(frozen=True, eq=False)
@@ -437,26 +443,54 @@ class PSOStrategy:
         trajs: dict[int, Trajectory] = {}
         out_paths: dict[int, PlannedPath] = {}
         for k, i in enumerate(idx):
-            pts = np.asarray(paths[k].points, dtype=float)
-            traj = self._parameterise(pts, vel[i])
-            # the flight takes traj.duration, not the estimate: move the path's end (blended
-            # along its length) to where the vertex will be then
-            path = paths[k]
-            planned = eta[k]
-            for _ in range(3):  # the moved end changes the duration a little: refine
-                shift = vt * (traj.duration - planned)
-                if float(np.linalg.norm(shift)) <= 1e-4:
-                    break
-                seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-                frac = np.concatenate([[0.0], np.cumsum(seg)]) / max(float(seg.sum()), 1e-9)
-                pts = pts + frac[:, None] * shift[None, :]
-                planned = traj.duration
-                traj = self._parameterise(pts, vel[i])
-                length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
-                path = dataclasses.replace(path, points=pts, length=length)
-            trajs[i] = traj
-            out_paths[i] = path
-        return out_paths, trajs, result.iterations
+            out_paths[i], trajs[i] = self._timed(paths[k], vel[i], vt, float(eta[k]))
+        iterations = result.iterations
+        # a detour's flight time depends on its bends as much as on its length: where the
+        # bends cost much, run the swarm again for that hunter and fly the fastest
+        for _ in range(cfg.plan_attempts - 1):
+            slow = [k for k, i in enumerate(idx)
+                    if out_paths[i].length > float(np.linalg.norm(goals[k] - pos[i])) + 1e-6
+                    and self._bend_loss(out_paths[i], trajs[i]) > cfg.bend_loss_s]
+            if not slow:
+                break
+            sub = [idx[k] for k in slow]
+            again = plan_paths(pos[sub], goals[slow], plan_obs, self._rng, cfg.pso, arena)
+            iterations += again.iterations
+            for k, path in zip(slow, again.paths, strict=True):
+                i = idx[k]
+                if not path.feasible and out_paths[i].feasible:
+                    continue
+                timed = self._timed(path, vel[i], vt, float(eta[k]))
+                if timed[1].duration < trajs[i].duration:
+                    out_paths[i], trajs[i] = timed
+        return out_paths, trajs, iterations
+
+    def _bend_loss(self, path: PlannedPath, traj: Trajectory) -> float:
+        """How much longer (s) the trajectory takes than a straight line of the path's length
+        (from rest; a replan in flight starts faster, so it only looks better)."""
+        straight = rest_to_rest_time(path.length, self.config.limits) + traj.window
+        return traj.duration - straight
+
+    def _timed(
+        self, path: PlannedPath, vel: np.ndarray, vt: np.ndarray, planned: float
+    ) -> tuple[PlannedPath, Trajectory]:
+        """The path's trajectory from the hunter's velocity ``vel``, its end moved (blended
+        along its length) to where the vertex will be at the trajectory's real duration
+        (``vt`` the target's velocity; ``planned`` the arrival time the goal assumed)."""
+        pts = np.asarray(path.points, dtype=float)
+        traj = self._parameterise(pts, vel)
+        for _ in range(3):  # the moved end changes the duration a little: refine
+            shift = vt * (traj.duration - planned)
+            if float(np.linalg.norm(shift)) <= 1e-4:
+                break
+            seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+            frac = np.concatenate([[0.0], np.cumsum(seg)]) / max(float(seg.sum()), 1e-9)
+            pts = pts + frac[:, None] * shift[None, :]
+            planned = traj.duration
+            traj = self._parameterise(pts, vel)
+            length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+            path = dataclasses.replace(path, points=pts, length=length)
+        return path, traj
 
     def _parameterise(self, pts: np.ndarray, vel: np.ndarray) -> Trajectory:
         tangent = pts[min(1, len(pts) - 1)] - pts[0]

@@ -285,3 +285,25 @@ def test_a_moving_target_keeps_each_hunters_own_arrival():
     strategy.step(0.0, hunters, _circle(0.0), [])
     durations = [tr.duration for tr in strategy.plan.trajectories]
     assert np.ptp(durations) > 0.2  # intercepts: the arrival decides where the vertex is
+
+
+def _slowest_flight_times(plan_attempts: int) -> np.ndarray:
+    """Fig. 6 plans from 30 hunt starts (the starts +- 3 cm, as SITL's differ): the time
+    the slowest hunter's trajectory takes, the one capture waits for."""
+    rng = np.random.default_rng(7)
+    worst = []
+    for seed in range(30):
+        strategy = PSOStrategy(PSOStrategyConfig(plan_attempts=plan_attempts), seed=seed)
+        p = FIG5_STARTS + rng.normal(0.0, 0.03, FIG5_STARTS.shape)
+        hunters = [HunterState(i + 1, p[i], np.zeros(3)) for i in range(4)]
+        strategy.step(0.0, hunters, _static(0.0), [FIG6_CYL])
+        worst.append(max(tr.duration for tr in strategy.plan.trajectories))
+    return np.array(worst)
+
+
+def test_a_detour_slowed_by_its_bends_is_planned_again():
+    # one PSO run per hunter: the detour round the pillar took up to 3.53 s (a 6.41 m plan
+    # in SITL took 4.16 s, capture 4.75 s); the fastest of up to three: at most 3.37 s
+    once, default = _slowest_flight_times(1), _slowest_flight_times(3)
+    assert once.max() > 3.45 > default.max()
+    assert np.median(default) <= np.median(once)
