@@ -219,8 +219,16 @@ class HuntMission:
 
     async def fly_to_starts(self, timeout_s: float = APPROACH_TIMEOUT_S) -> None:
         """Offboard position flight to the scenario's start points (not counted). The heap
-        is frozen from here to the end of the hunt (:func:`freeze_heap`)."""
+        is frozen from here to the end of the hunt (:func:`freeze_heap`), or thawed again
+        when the approach fails (a console lives on after a failed one)."""
         freeze_heap()
+        try:
+            await self._fly_to_starts(timeout_s)
+        except BaseException:
+            gc.unfreeze()
+            raise
+
+    async def _fly_to_starts(self, timeout_s: float) -> None:
         backend, rec, starts = self.backend, self.recording, self.starts
         cmds: dict[int, Command] = {
             s: PositionCommand(starts[i], np.zeros(3), np.zeros(3), None)

@@ -6,6 +6,8 @@ from __future__ import annotations
 import asyncio
 import gc
 
+import pytest
+
 from mission.backends.inprocess import InProcessBackend
 from mission.cli import _summary
 from mission.hunt import LATE_TICK_S, HuntMission
@@ -59,3 +61,22 @@ def test_a_stalled_hunt_tick_is_counted_and_reported(tmp_path, capsys):
     }
     _summary(report, tmp_path)
     assert "the GCS ticked late 1 time(s), up to 0.30 s" in capsys.readouterr().out
+
+
+def test_a_failed_approach_gives_the_frozen_heap_back():
+    # a console outlives a run whose approach failed: its heap must not stay frozen
+    from mission.errors import VehicleFault
+
+    scenario = load_scenario(find_scenario("fig4"))
+    backend = InProcessBackend(
+        scenario.world_description(), scenario.vehicles.homes, scenario.vehicles.params
+    )
+    mission = HuntMission(scenario, backend)
+
+    async def fly():
+        await mission.takeoff()
+        await mission.fly_to_starts(timeout_s=0.5)  # far too short to get there
+
+    with pytest.raises(VehicleFault, match="did not reach its start point"):
+        asyncio.run(fly())
+    assert gc.get_freeze_count() == 0
