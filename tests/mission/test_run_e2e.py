@@ -47,6 +47,17 @@ def assert_hunted(report: dict, scenario_limit_s: float) -> None:
         assert not v["collided"]
 
 
+def _count(tlog, msg_type: str) -> int:
+    from pymavlink import mavutil
+
+    log = mavutil.mavlink_connection(str(tlog), dialect="common")
+    n = 0
+    while log.recv_match(type=msg_type) is not None:
+        n += 1
+    log.close()
+    return n
+
+
 def test_sitl_fig5_position_control_writes_everything(tmp_path):
     r = uav_hunt("run", "fig5", "--out", str(tmp_path), "--json")
     assert r.returncode == 0, r.stderr
@@ -62,6 +73,10 @@ def test_sitl_fig5_position_control_writes_everything(tmp_path):
     assert header.startswith("time,vehicle,x,y,z,vx,vy,vz,vertex_x")
     tlogs = sorted((tmp_path / "tlogs").glob("*.tlog"))
     assert len(tlogs) == 4 and all(t.stat().st_size > 10_000 for t in tlogs)
+    # the GCS asked the vehicles to stop PX4's 50 Hz HIGHRES_IMU (it reads no IMU): only
+    # what came before its SET_MESSAGE_INTERVAL, not 50 a second of the whole flight
+    imu = _count(tlogs[0], "HIGHRES_IMU")
+    assert imu < 50 < _count(tlogs[0], "LOCAL_POSITION_NED")
     for png in ("trajectories_3d.png", "top_view.png", "vertex_error.png"):
         assert (tmp_path / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
