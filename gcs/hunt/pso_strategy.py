@@ -132,6 +132,13 @@ class PSOStrategyConfig:
     # 0.2-0.83 s (median 0.32; one slowest hunter took 4.2 s, SITL captured at 4.74 s).
     plan_attempts: int = field(default=3, metadata={"ge": 1})
     bend_loss_s: float = field(default=0.4, metadata={"ge": 0.0})
+    # Time scaling (TrajectoryLimits.time_scaled): every trajectory flies the same path k
+    # times slower than the limits allow (jerk / k^3). Smoothness against capture time:
+    # in-process, 5 seeds, Figs. 4-7, k 1.0 -> 1.1: capture 3.41 / 3.65 / 3.72 / 4.08 ->
+    # 3.50 / 3.89 / 3.96 / 4.32 s (bounds 2.87 / 3.31 / 3.31 / 3.88), RMS jerk 7.2 / 5.6 /
+    # 6.1 / 1.38 -> 5.8 / 4.3 / 4.7 / 1.10 (sliding mode 3.7 / 5.2 / 6.3 / 1.42), lengths
+    # level; in SITL Fig. 6 1.018 -> 1.011 x the bound at the same capture time.
+    time_scaling: float = field(default=1.1, metadata={"ge": 1.0})
 
 
 @dataclass(frozen=True, eq=False)
@@ -411,19 +418,21 @@ class PSOStrategy:
         """PSO paths and trajectories for the hunters ``which`` (indices) to intercept their
         vertices (``vertices``: at the plan time; they move with the target's velocity)."""
         cfg = self.config
-        lim = cfg.limits
+        lim = self._limits()
         vt = target.velocity
         idx = [int(i) for i in which]
         if not idx:
             return {}, {}, 0
         # intercept: the vertex where it will be when the hunter arrives (constant target
-        # velocity); the arrival time from the straight-line rest-to-rest time, refined
-        eta = np.array([rest_to_rest_time(float(np.linalg.norm(vertices[i] - pos[i])), lim)
-                        for i in idx])
+        # velocity); the arrival time from the straight-line rest-to-rest time (plus the
+        # jerk window the S-curve adds), refined
+        def flight(g: np.ndarray, i: int) -> float:
+            return rest_to_rest_time(float(np.linalg.norm(g - pos[i])), lim) + lim.jerk_time_s
+
+        eta = np.array([flight(vertices[i], i) for i in idx])
         for _ in range(3):
             goals = vertices[idx] + vt[None, :] * eta[:, None]
-            eta = np.array([rest_to_rest_time(float(np.linalg.norm(g - pos[i])), lim)
-                            for g, i in zip(goals, idx, strict=True)])
+            eta = np.array([flight(g, i) for g, i in zip(goals, idx, strict=True)])
         goals = vertices[idx] + vt[None, :] * eta[:, None]
         arena = None
         if cfg.arena is not None:
@@ -468,7 +477,7 @@ class PSOStrategy:
     def _bend_loss(self, path: PlannedPath, traj: Trajectory) -> float:
         """How much longer (s) the trajectory takes than a straight line of the path's length
         (from rest; a replan in flight starts faster, so it only looks better)."""
-        straight = rest_to_rest_time(path.length, self.config.limits) + traj.window
+        straight = rest_to_rest_time(path.length, self._limits()) + traj.window
         return traj.duration - straight
 
     def _timed(
@@ -502,7 +511,7 @@ class PSOStrategy:
         lim = self.config.limits
         if lim.jerk_time_s != self.config.jerk_time_s:
             lim = dataclasses.replace(lim, jerk_time_s=self.config.jerk_time_s)
-        return lim
+        return lim.time_scaled(self.config.time_scaling)
 
     @property
     def feedforward(self) -> VehicleFeedForward | None:

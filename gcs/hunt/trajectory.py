@@ -122,6 +122,28 @@ class TrajectoryLimits:
             if vz is not None and not vz > 0.0:
                 raise ValueError("vz_up_max and vz_down_max must be positive (or None)")
 
+    def time_scaled(self, k: float) -> TrajectoryLimits:
+        """The limits whose time law is this one's slowed by ``k`` >= 1: speeds / k,
+        acceleration / k^2, the jerk window * k. Every rest-to-rest trajectory over a path
+        then takes k times as long, passes the same points at k times the time, and has its
+        jerk divided by k^3."""
+        if not k >= 1.0:
+            raise ValueError("time scaling must be >= 1")
+        if k == 1.0:
+            return self
+
+        def slower(v: float | None) -> float | None:
+            return None if v is None else v / k
+
+        return dataclasses.replace(
+            self,
+            v_max=self.v_max / k,
+            a_max=self.a_max / k**2,
+            vz_up_max=slower(self.vz_up_max),
+            vz_down_max=slower(self.vz_down_max),
+            jerk_time_s=self.jerk_time_s * k,
+        )
+
 
 DEFAULT_TRAJECTORY_LIMITS = TrajectoryLimits()
 

@@ -9,7 +9,7 @@ from mission.analysis.compare import RunSpec, execute_spec
 
 def _run(tmp_path, scenario: str, seed: int = 1, strategy: str = "pso") -> dict:
     return execute_spec(
-        RunSpec(scenario, strategy, seed, tmp_path / f"{scenario}-{seed}", plots=False)
+        RunSpec(scenario, strategy, seed, tmp_path / f"{scenario}-{strategy}-{seed}", plots=False)
     )
 
 
@@ -29,26 +29,27 @@ def test_fig7_intercepts_the_circling_target(tmp_path):
     r = _run(tmp_path, "fig7")
     bound, hold = r["capture_time_bound_s"], 1.0  # the bound includes the 1 s hold
     assert r["captured"] and r["collisions"] == 0
-    # measured 4.03 s against 3.88 s (3.74 with the 0.3 s jerk window; 4.61 before intercepting)
-    assert r["capture_time_s"] <= 1.1 * bound
-    assert r["total_path_length_m"] <= 1.03 * r["lower_bound_m"]  # 28.56 / 27.98 m (was 29.38)
-    assert r["capture_time_s"] - hold <= 1.2 * (bound - hold)  # flight 3.03 s / 2.88 s
+    # measured 4.32 s against 3.88 s (4.08 unscaled in time, 3.74 with the 0.3 s jerk
+    # window; 4.61 before intercepting)
+    assert r["capture_time_s"] <= 1.15 * bound
+    assert r["total_path_length_m"] <= 1.03 * r["lower_bound_m"]  # 28.40 / 27.98 m (was 29.38)
+    assert r["capture_time_s"] - hold <= 1.2 * (bound - hold)  # flight 3.32 s / 2.88 s
     assert r["mean_tracking_error_m"] < 0.15  # tracks with velocity feed-forward
 
 
 @pytest.mark.parametrize(
     ("scenario", "length_ratio", "capture_ratio"),
     [
-        # measured (seed 1, 0.7 s jerk window, PX4's integrator wind-up taken off the
-        # feed-forward, the thrust's lag on the vertical one, obstacle margin 0.25 m, 45
-        # particles): fig4 0.977 / 3.31 s of 2.87 s; fig5 1.011 / 3.65 of 3.31; fig6 1.019 /
-        # 3.65 of 3.31 (the bound round the pillar grown by the vehicle radius). Before the
-        # last two: 0.976 / 3.36, 1.013 / 3.60, 1.031 / 3.94 (bare pillar). Before the
-        # jerk-limited time law and the vehicle-model feed-forward: 1.025 / 4.42 s,
-        # 1.033 / 3.79 s, 1.059 / 4.14 s.
-        ("fig4", 1.0, 1.2),
-        ("fig5", 1.014, 1.15),
-        ("fig6", 1.025, 1.15),
+        # measured (seed 1, time scaling 1.1, 0.7 s jerk window, PX4's integrator wind-up
+        # taken off the feed-forward, the thrust's lag on the vertical one, obstacle margin
+        # 0.25 m, 45 particles): fig4 0.979 / 3.50 s of 2.87 s; fig5 1.005 / 3.89 of 3.31;
+        # fig6 1.012 / 3.93 of 3.31 (the bound round the pillar grown by the vehicle radius).
+        # Unscaled: 0.979 / 3.41, 1.005 / 3.65, 1.012 / 3.72. Before the jerk-limited time
+        # law and the vehicle-model feed-forward: 1.025 / 4.42 s, 1.033 / 3.79 s,
+        # 1.059 / 4.14 s. The issue's aim: 1.02 and 1.3.
+        ("fig4", 1.0, 1.25),
+        ("fig5", 1.014, 1.2),
+        ("fig6", 1.02, 1.22),
     ],
 )
 def test_static_figures_end_on_the_vertices(tmp_path, scenario, length_ratio, capture_ratio):
@@ -58,11 +59,20 @@ def test_static_figures_end_on_the_vertices(tmp_path, scenario, length_ratio, ca
     assert r["capture_time_s"] <= capture_ratio * r["capture_time_bound_s"]
 
 
+def test_pso_flies_smoother_than_sliding_mode_on_fig5(tmp_path):
+    # the time scaling's purpose (PSOStrategyConfig.time_scaling): RMS jerk 4.34 against
+    # sliding mode's 5.19 m/s^3 (unscaled 5.63), still the faster capture (3.89 / 4.90 s)
+    pso, smc = _run(tmp_path, "fig5"), _run(tmp_path, "fig5", strategy="sliding_mode")
+    assert pso["rms_jerk_m_s3"] < 0.9 * smc["rms_jerk_m_s3"]
+    assert pso["capture_time_s"] < smc["capture_time_s"] - 0.5
+
+
 @pytest.mark.parametrize(
     ("scenario", "length_ratio"),
     [
-        # attitude control (the GCS's cascade PI at 50 Hz), seed 1, measured (0.7 s jerk
-        # window, obstacle margin 0.4 m): fig4 1.021 / 3.28 s of 2.87 s; fig5 1.022 / 3.76 of
+        # attitude control (the GCS's cascade PI at 50 Hz), seed 1, measured before the time
+        # scaling (0.7 s jerk window, obstacle margin 0.4 m; 5-seed means with it: 1.021 /
+        # 1.018 / 1.027 / 1.025): fig4 1.021 / 3.28 s of 2.87 s; fig5 1.022 / 3.76 of
         # 3.31; fig6 1.033 / 4.14 of 3.31; fig7 1.026 / 4.24 of 3.88 (0.3 s window: 1.024,
         # 1.028, 1.045, 1.030; with position control's 0.25 m margin fig6 1.038 / 4.64 s).
         # Before the tuning (gains 1/2/0.4, tilt 35 deg, no reference delay, yaw jumps):

@@ -289,11 +289,12 @@ def test_a_moving_target_keeps_each_hunters_own_arrival():
 
 def _slowest_flight_times(plan_attempts: int) -> np.ndarray:
     """Fig. 6 plans from 30 hunt starts (the starts +- 3 cm, as SITL's differ): the time
-    the slowest hunter's trajectory takes, the one capture waits for."""
+    the slowest hunter's trajectory takes, the one capture waits for (unscaled time)."""
     rng = np.random.default_rng(7)
     worst = []
     for seed in range(30):
-        strategy = PSOStrategy(PSOStrategyConfig(plan_attempts=plan_attempts), seed=seed)
+        strategy = PSOStrategy(
+            PSOStrategyConfig(plan_attempts=plan_attempts, time_scaling=1.0), seed=seed)
         p = FIG5_STARTS + rng.normal(0.0, 0.03, FIG5_STARTS.shape)
         hunters = [HunterState(i + 1, p[i], np.zeros(3)) for i in range(4)]
         strategy.step(0.0, hunters, _static(0.0), [FIG6_CYL])
@@ -307,3 +308,27 @@ def test_a_detour_slowed_by_its_bends_is_planned_again():
     once, default = _slowest_flight_times(1), _slowest_flight_times(3)
     assert once.max() > 3.45 > default.max()
     assert np.median(default) <= np.median(once)
+
+
+def test_time_scaling_flies_the_same_plan_slower_and_smoother():
+    # Fig. 6 (a detour, re-runs, arrival synchronisation): scaling time changes no path
+    hunters = [HunterState(i + 1, FIG5_STARTS[i], np.zeros(3)) for i in range(4)]
+    plans = []
+    for k in (1.0, 1.2):
+        strategy = PSOStrategy(PSOStrategyConfig(time_scaling=k), seed=4)
+        strategy.step(0.0, hunters, _static(0.0), [FIG6_CYL])
+        plans.append(strategy.plan)
+    base, slow = plans
+    assert PSOStrategyConfig().time_scaling == 1.1  # the shipped trade (config comment)
+    for b, s, pb, ps in zip(base.trajectories, slow.trajectories, base.paths, slow.paths,
+                            strict=True):
+        np.testing.assert_allclose(ps.points, pb.points)
+        assert s.duration == pytest.approx(1.2 * b.duration, rel=1e-9)
+        t = np.linspace(0.0, s.duration, 400)
+        np.testing.assert_allclose(s.sample(t)[0], b.sample(t / 1.2)[0], atol=1e-9)
+        a, a0 = s.sample(t)[2], b.sample(t / 1.2)[2]
+        # jerk (finite differences of the acceleration) falls with k^3
+        h = t[1] - t[0]
+        jerk = np.linalg.norm(np.diff(a, axis=0), axis=1) / h
+        jerk0 = np.linalg.norm(np.diff(a0, axis=0), axis=1) / (h / 1.2)
+        assert jerk.max() == pytest.approx(jerk0.max() / 1.2**3, rel=1e-6)

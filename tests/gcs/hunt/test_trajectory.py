@@ -226,3 +226,24 @@ def test_stretched_flies_the_same_path_slower_to_the_given_duration():
     assert jerk <= 2.0 * 5.0 / 0.3 / k**3 * 1.01
     np.testing.assert_allclose(p[-1], [1.0, 1.0, 4.0], atol=1e-12)
     assert traj.stretched(0.5 * traj.duration) is traj  # never faster than planned
+
+
+def test_time_scaled_limits_fly_the_same_path_k_times_slower():
+    # a climbing bend: the curvature limit, the climb-rate cap and the jerk window all act
+    s = np.linspace(0.0, 1.0, 80)[:, None]
+    pts = np.hstack([4.0 * np.cos(1.5 * s), 4.0 * np.sin(1.5 * s), 3.0 + 4.0 * s])
+    limits = TrajectoryLimits(jerk_time_s=0.7)
+    k = 1.25
+    base = time_parameterise(pts, limits)
+    slow = time_parameterise(pts, limits.time_scaled(k))
+    assert slow.duration == pytest.approx(k * base.duration, rel=1e-9)
+    t = np.linspace(0.0, slow.duration, 1001)
+    p, v, a = slow.sample(t)
+    p0, v0, a0 = base.sample(t / k)
+    np.testing.assert_allclose(p, p0, atol=1e-9)
+    np.testing.assert_allclose(v, v0 / k, atol=1e-9)
+    np.testing.assert_allclose(a, a0 / k**2, atol=1e-9)
+    assert np.abs(v[:, 2]).max() <= 3.0 / k + 1e-9  # MPC_Z_VEL_MAX_UP, slowed too
+    assert limits.time_scaled(1.0) is limits
+    with pytest.raises(ValueError, match="time scaling"):
+        limits.time_scaled(0.9)
