@@ -121,12 +121,12 @@ class OperatorBackend:
 
 
 class ConsoleSession:
-    """What the console does, in operator verbs; ``say`` gets every line for the event log."""
+    """What the console does, in operator verbs; ``emit`` gets every line for the event log."""
 
-    def __init__(self, scenario: Scenario, options: RunOptions, say: Say) -> None:
+    def __init__(self, scenario: Scenario, options: RunOptions, emit: Say) -> None:
         self.scenario = scenario
         self.options = options
-        self.say = say
+        self.emit = emit
         self.strategy_name = scenario.strategy.name
         self.control: ControlMode = options.control or scenario.control.mode
         self.backend: OperatorBackend | None = None
@@ -262,6 +262,19 @@ class ConsoleSession:
         # calls it (StatePublisher is thread-safe), so it moves with view() as it is.
         mirror_view(self.backend, view, self.scenario.name, self.scenario.arena.name)
         return view
+
+    def say(self, text: str, style: str = "") -> None:
+        """A line of the session's for the event log. The vehicles' events that came in
+        before it go first: they are otherwise passed on every publishing period, and a
+        phase change said in between showed above a STATUSTEXT sent seconds before it."""
+        self.pass_events()
+        self.emit(text, style)
+
+    def pass_events(self) -> None:
+        """The vehicles' events since the last look, to the event log."""
+        if self.backend is not None:
+            for text, style in self.events():
+                self.emit(text, style)
 
     def events(self) -> list[tuple[str, str]]:
         """Vehicle events since the last call, as log lines (text, style)."""
@@ -542,7 +555,7 @@ class GcsThread:
         self._started = threading.Event()
         self._done = threading.Event()
         self.thread = threading.Thread(target=self._main, name="console-gcs", daemon=True)
-        session.say = self.say
+        session.emit = self.say
 
     # ---- the UI's side ----------------------------------------------------------------------
     def start(self) -> None:
@@ -672,8 +685,7 @@ class GcsThread:
             if s.backend is not None and not s.closed:
                 s.check_alive()
             if self.publishing and s.backend is not None and not s.closed:
-                for text, style in s.events():
-                    self.say(text, style)
+                s.pass_events()
                 self.view = s.view()
                 self.seq += 1
             await asyncio.sleep(self.period)
@@ -764,8 +776,7 @@ async def _process_serve(sock: socket.socket) -> int:
             if session.backend is not None and not session.closed:
                 session.check_alive()
                 if state["publishing"]:
-                    for text, style in session.events():
-                        lines.append((text, style))
+                    session.pass_events()  # mirrored to watchers too, as in GcsThread
                     if state["acked"] == state["seq"]:
                         state["seq"] += 1
                         flush()

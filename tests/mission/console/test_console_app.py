@@ -3,8 +3,13 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
+from mission.backends.contract import BackendEvent
+from mission.console.session import ConsoleSession
 from mission.console.widgets import FleetTable, HuntPanel
+from mission.run import RunOptions
+from mission.scenario import find_scenario, load_scenario
 from tests.mission.console.conftest import SIZE, inprocess_app, log_lines, type_command, wait_for
 
 
@@ -35,6 +40,10 @@ async def test_start_flies_fig5_to_captured_then_land_all_disarms(tmp_path):
         assert all(float(_cell(app, s, "vertex")) < 0.3 for s in (1, 2, 3, 4))
         lines = log_lines(app)
         assert any("phase approach -> hunt" in line for line in lines)
+        # the log is in the order things happened (vehicle events before a later phase)
+        stamps = [float(line.split()[0]) for line in lines if line[:8].strip()
+                  .replace(".", "", 1).isdigit()]
+        assert len(stamps) > 20 and stamps == sorted(stamps)
         assert any(line.strip().endswith("vehicle 3: hold -> ACCEPTED") for line in lines)
 
         await type_command(pilot, "land all")
@@ -183,3 +192,27 @@ async def test_command_palette_offers_the_commands_and_prefills_the_command_line
                        10, "disarmed")
         await type_command(pilot, "quit")
         await wait_for(pilot, lambda: app.session.closed, 30, "closed")
+
+
+class _EventsOnly:
+    """A stand-in backend (a fake: only the one call this test needs) holding one event."""
+
+    def __init__(self) -> None:
+        self.events = [BackendEvent(3.64, 4, "statustext", "[INFO] Mode: Offboard")]
+
+    def take_events(self) -> list[BackendEvent]:
+        out, self.events = self.events, []
+        return out
+
+
+def test_a_session_line_comes_after_the_vehicle_events_received_before_it():
+    # the events are otherwise passed on every publishing period: a phase change said in
+    # between showed above a STATUSTEXT sent 3 s before it (a snapshot caught it)
+    said: list[str] = []
+    scenario = load_scenario(find_scenario("fig5"))
+    session = ConsoleSession(scenario, RunOptions(out_dir=Path("unused")),
+                             lambda text, style: said.append(text))
+    session.backend = _EventsOnly()  # type: ignore[assignment]
+    session.say("   6.52  phase approach -> hunt")
+    session.pass_events()  # nothing left: no line twice
+    assert said == ["   3.64  v4  [INFO] Mode: Offboard", "   6.52  phase approach -> hunt"]

@@ -8,7 +8,11 @@ that is meant, and look at the SVG first.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from tests.mission.console.conftest import SIZE, inprocess_app, type_command, wait_for
+
+ROOT = Path(__file__).resolve().parents[3]
 
 
 def _captured_app(tmp_path):
@@ -45,3 +49,13 @@ def test_detail_view_with_a_parameter_read(snap_compare, tmp_path):
         await pilot.pause(0.3)
 
     assert snap_compare(app, terminal_size=SIZE, run_before=detail)
+
+
+def test_the_readme_shows_the_current_main_screen():
+    # docs/console.svg is the README's picture of the console: the snapshot above, so an
+    # intended change of the screen (--snapshot-update) is seen there too
+    snapshot = Path(__file__).parent / "__snapshots__" / Path(__file__).stem
+    shown = (ROOT / "docs" / "console.svg").read_bytes()
+    assert shown == (snapshot / "test_main_screen_after_capture.svg").read_bytes(), (
+        "docs/console.svg differs from the main-screen snapshot: copy the snapshot there"
+    )
