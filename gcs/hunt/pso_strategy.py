@@ -122,8 +122,9 @@ class PSOStrategyConfig:
     # velocity feed-forward towards the live vertex, at most arrive_speed_max; 0: off.
     arrive_gain: float = field(default=1.0, metadata={"ge": 0.0})
     arrive_speed_max: float = field(default=1.0, metadata={"ge": 0.0})
-    # Static target: the hunters that start at rest and would arrive before the last one
-    # fly their paths slower, to arrive with it (:func:`synchronized`). Capture waits for
+    # The hunters that start at rest and would arrive before the last one fly their paths
+    # slower, to arrive with it (:func:`synchronized`; a moving target: re-aimed at the
+    # vertex at that arrival, :meth:`PSOStrategy._intercept_together`). Capture waits for
     # the last hunter anyway; the others' jerk falls with the cube of the slow-down.
     synchronize_arrival: bool = True
     # A detour's bends slow its flight (the curvature limit): a hunter whose trajectory
@@ -185,8 +186,23 @@ CHECK_INTERVAL_S = 0.2
 SWEEP_MAX_S = 6.0  # the swept volumes look at most this far ahead
 
 
-AT_REST_MPS = 0.1  # a trajectory starting slower than this starts at rest (may be stretched)
+# A stretch divides a trajectory's start speed too: it is made only while that steps the
+# velocity set-point by less than this (a hunter at rest, or settling after the approach:
+# Fig. 7's hunters start the hunt at up to 0.18 m/s)
+STRETCH_STEP_MPS = 0.1
+
+
+def stretchable(trajectory: Trajectory, duration: float) -> bool:
+    """Whether ``trajectory`` may be stretched to ``duration`` (:data:`STRETCH_STEP_MPS`)."""
+    k = duration / trajectory.duration if trajectory.duration > 0.0 else 1.0
+    return float(trajectory.speed[0]) * (1.0 - 1.0 / max(k, 1.0)) < STRETCH_STEP_MPS
 STATIC_TARGET_MPS = 0.05  # a target slower than this is static: arrival times are free
+
+
+def arrival_time(trajectories: dict[int, Trajectory], kept: dict[int, float]) -> float:
+    """When the last of the fresh ``trajectories`` and the ``kept`` ones (remaining flight
+    time of each, s) arrives: what capture waits for."""
+    return max([tr.duration for tr in trajectories.values()] + list(kept.values()), default=0.0)
 
 
 def synchronized(
@@ -195,15 +211,15 @@ def synchronized(
     target_velocity: np.ndarray,
 ) -> dict[int, Trajectory]:
     """The fresh ``trajectories`` (by hunter) stretched in time to arrive with the last of
-    them and of the ``kept`` ones (remaining flight time of each, s), when the target is
-    static; those that start moving are left as they are (a stretch would slow their
-    start). The formation closes all at once, and every early hunter flies the same path
-    with less speed, acceleration and jerk (:meth:`Trajectory.stretched`)."""
+    them and of the ``kept`` ones, when the target is static; those that start too fast to
+    be slowed at once are left as they are (:func:`stretchable`). The formation closes all at once,
+    and every early hunter flies the same path with less speed, acceleration and jerk
+    (:meth:`Trajectory.stretched`). A moving target: :meth:`PSOStrategy._intercept_together`."""
     if float(np.linalg.norm(target_velocity)) >= STATIC_TARGET_MPS or not trajectories:
         return trajectories
-    last = max([tr.duration for tr in trajectories.values()] + list(kept.values()))
+    last = arrival_time(trajectories, kept)
     return {
-        i: tr.stretched(last) if float(tr.speed[0]) < AT_REST_MPS else tr
+        i: tr.stretched(last) if stretchable(tr, last) else tr
         for i, tr in trajectories.items()
     }
 
@@ -481,25 +497,54 @@ class PSOStrategy:
         return traj.duration - straight
 
     def _timed(
-        self, path: PlannedPath, vel: np.ndarray, vt: np.ndarray, planned: float
+        self, path: PlannedPath, vel: np.ndarray, vt: np.ndarray, planned: float,
+        arrive: float = 0.0,
     ) -> tuple[PlannedPath, Trajectory]:
         """The path's trajectory from the hunter's velocity ``vel``, its end moved (blended
-        along its length) to where the vertex will be at the trajectory's real duration
-        (``vt`` the target's velocity; ``planned`` the arrival time the goal assumed)."""
+        along its length) to where the vertex will be on arrival (``vt`` the target's
+        velocity; ``planned`` the arrival time the goal assumed): at the trajectory's real
+        duration, or at ``arrive`` if that is later (the trajectory is then stretched to
+        it: give one only where :func:`stretchable` allows)."""
         pts = np.asarray(path.points, dtype=float)
         traj = self._parameterise(pts, vel)
         for _ in range(3):  # the moved end changes the duration a little: refine
-            shift = vt * (traj.duration - planned)
+            when = max(traj.duration, arrive)
+            shift = vt * (when - planned)
             if float(np.linalg.norm(shift)) <= 1e-4:
                 break
             seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
             frac = np.concatenate([[0.0], np.cumsum(seg)]) / max(float(seg.sum()), 1e-9)
             pts = pts + frac[:, None] * shift[None, :]
-            planned = traj.duration
+            planned = when
             traj = self._parameterise(pts, vel)
             length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
             path = dataclasses.replace(path, points=pts, length=length)
-        return path, traj
+        return path, traj.stretched(arrive)
+
+    def _intercept_together(
+        self,
+        paths: dict[int, PlannedPath],
+        trajs: dict[int, Trajectory],
+        kept: dict[int, float],
+        vel: np.ndarray,
+        vt: np.ndarray,
+    ) -> tuple[dict[int, PlannedPath], dict[int, Trajectory]]:
+        """Arrival synchronisation against a moving target: each fresh hunter (at rest, or
+        slow enough: :func:`stretchable`) that would arrive before the last one (fresh or
+        ``kept``) re-aims at where its vertex will be at the last arrival and flies there
+        stretched to arrive then. Only while that moves its end by at most
+        ``replan_distance`` (the path was checked against the obstacles for the end it
+        had)."""
+        last = arrival_time(trajs, kept)
+        paths, trajs = dict(paths), dict(trajs)
+        speed = float(np.linalg.norm(vt))
+        for i, tr in list(trajs.items()):
+            wait = last - tr.duration
+            if (wait <= 1e-6 or not stretchable(tr, last)
+                    or speed * wait > self.config.replan_distance):
+                continue
+            paths[i], trajs[i] = self._timed(paths[i], vel[i], vt, tr.duration, arrive=last)
+        return paths, trajs
 
     def _parameterise(self, pts: np.ndarray, vel: np.ndarray) -> Trajectory:
         tangent = pts[min(1, len(pts) - 1)] - pts[0]
@@ -583,7 +628,11 @@ class PSOStrategy:
         if cfg.synchronize_arrival:
             kept = {int(i): old.start(int(i)) + old.trajectories[int(i)].duration - t
                     for i in np.flatnonzero(keep)} if old is not None else {}
-            trajs = synchronized(trajs, kept, target.velocity)
+            if float(np.linalg.norm(target.velocity)) < STATIC_TARGET_MPS:
+                trajs = synchronized(trajs, kept, target.velocity)
+            else:
+                paths, trajs = self._intercept_together(paths, trajs, kept, vel,
+                                                        target.velocity)
         starts = np.full(n, float(t))
         all_paths: list[PlannedPath] = []
         trajectories: list[Trajectory] = []

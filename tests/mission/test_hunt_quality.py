@@ -32,9 +32,13 @@ def test_fig7_intercepts_the_circling_target(tmp_path):
     # measured 4.32 s against 3.88 s (4.08 unscaled in time, 3.74 with the 0.3 s jerk
     # window; 4.61 before intercepting)
     assert r["capture_time_s"] <= 1.15 * bound
-    assert r["total_path_length_m"] <= 1.03 * r["lower_bound_m"]  # 28.40 / 27.98 m (was 29.38)
+    assert r["total_path_length_m"] <= 1.03 * r["lower_bound_m"]  # 28.17 / 27.98 m (was 29.38)
     assert r["capture_time_s"] - hold <= 1.2 * (bound - hold)  # flight 3.32 s / 2.88 s
     assert r["mean_tracking_error_m"] < 0.15  # tracks with velocity feed-forward
+    # the early hunters re-aim at the last one's arrival and fly slower: RMS jerk 0.84
+    # against flocking's 0.92 m/s^3 (each hunter on its own: 1.10)
+    flocking = _run(tmp_path, "fig7", strategy="flocking")
+    assert r["rms_jerk_m_s3"] < 0.95 * flocking["rms_jerk_m_s3"]
 
 
 @pytest.mark.parametrize(

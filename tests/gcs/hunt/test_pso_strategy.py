@@ -6,8 +6,9 @@ import pytest
 from gcs.hunt.avoidance import avoidance_accel
 from gcs.hunt.formation import Formation, formation_offsets
 from gcs.hunt.obstacles import Cylinder
-from gcs.hunt.pso_strategy import PSOStrategy, PSOStrategyConfig
+from gcs.hunt.pso_strategy import PSOStrategy, PSOStrategyConfig, stretchable
 from gcs.hunt.strategy import HunterState, Setpoint, Strategy, TargetState
+from gcs.hunt.trajectory import TrajectoryLimits, time_parameterise
 
 FIG5_STARTS = np.array([(4, 4, 5), (4, -4, 3), (-4, 4, 3), (-4, -4, 4)], dtype=float)
 FIG6_CYL = Cylinder(center=(2.5, 2.5), radius=0.5, base=0.0, height=10.0)
@@ -279,12 +280,40 @@ def test_hunters_that_start_at_rest_arrive_together_at_a_static_target(synchroni
         max(tr.duration for tr in unsynced.plan.trajectories), rel=1e-9)
 
 
-def test_a_moving_target_keeps_each_hunters_own_arrival():
-    strategy = PSOStrategy(seed=3)
+@pytest.mark.parametrize("synchronize", [True, False])
+def test_hunters_intercept_a_moving_target_together(synchronize):
+    # Fig. 7's circling target: each early hunter re-aims at where its vertex will be at the
+    # last hunter's arrival and flies there slower (unsynchronised: 2.9-3.9 s flights)
+    cfg = PSOStrategyConfig(synchronize_arrival=synchronize, replan_period=None)
+    strategy = PSOStrategy(cfg, seed=3)
     hunters = [HunterState(i + 1, FIG5_STARTS[i], np.zeros(3)) for i in range(4)]
-    strategy.step(0.0, hunters, _circle(0.0), [])
-    durations = [tr.duration for tr in strategy.plan.trajectories]
-    assert np.ptp(durations) > 0.2  # intercepts: the arrival decides where the vertex is
+    target = _circle(0.0)
+    strategy.step(0.0, hunters, target, [])
+    plan = strategy.plan
+    durations = np.array([tr.duration for tr in plan.trajectories])
+    if not synchronize:
+        assert np.ptp(durations) > 0.5
+        return
+    np.testing.assert_allclose(durations, durations.max(), rtol=1e-9)
+    # every end is the vertex where the target (constant velocity) will be at that arrival
+    arrival = target.position + target.velocity * durations.max()
+    for i, traj in enumerate(plan.trajectories):
+        np.testing.assert_allclose(traj.end, arrival + OFFSETS[i], atol=1e-4)
+    unsynced = PSOStrategy(PSOStrategyConfig(synchronize_arrival=False, replan_period=None),
+                           seed=3)
+    unsynced.step(0.0, hunters, target, [])
+    assert durations.max() == pytest.approx(
+        max(tr.duration for tr in unsynced.plan.trajectories), rel=1e-9)  # no later
+
+
+def test_a_stretch_steps_the_start_speed_by_less_than_a_tenth():
+    moving = time_parameterise(np.linspace([0.0, 0.0, 5.0], [4.0, 0.0, 5.0], 20),
+                               TrajectoryLimits(jerk_time_s=0.7), v_start=0.18)
+    assert stretchable(moving, 1.3 * moving.duration)  # 0.18 -> 0.14 m/s
+    assert not stretchable(moving, 3.0 * moving.duration)  # 0.18 -> 0.06 m/s
+    fast = time_parameterise(np.linspace([0.0, 0.0, 5.0], [4.0, 0.0, 5.0], 20),
+                             TrajectoryLimits(jerk_time_s=0.7), v_start=1.0)
+    assert not stretchable(fast, 1.2 * fast.duration)
 
 
 def _slowest_flight_times(plan_attempts: int) -> np.ndarray:
