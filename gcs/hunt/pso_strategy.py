@@ -122,15 +122,17 @@ class PSOStrategyConfig:
     # velocity feed-forward towards the live vertex, at most arrive_speed_max; 0: off.
     arrive_gain: float = field(default=1.0, metadata={"ge": 0.0})
     arrive_speed_max: float = field(default=1.0, metadata={"ge": 0.0})
-    # The hunters that start at rest and would arrive before the last one fly their paths
-    # slower, to arrive with it (:func:`synchronized`; a moving target: re-aimed at the
-    # vertex at that arrival, :meth:`PSOStrategy._intercept_together`). Capture waits for
-    # the last hunter anyway; the others' jerk falls with the cube of the slow-down.
+    # The hunters that start at rest (:func:`stretchable`) and would arrive before the
+    # last one fly their paths slower, to arrive with it (:func:`synchronized`; a moving
+    # target: re-aimed at the vertex at that arrival, :meth:`PSOStrategy._intercept_together`).
+    # Capture waits for the last hunter anyway; the others' jerk falls with the cube of
+    # the slow-down.
     synchronize_arrival: bool = True
     # A detour's bends slow its flight (the curvature limit): a hunter whose trajectory
-    # takes more than bend_loss_s over a straight line of its length gets up to
-    # plan_attempts PSO runs, and flies the fastest. Fig. 6, 60 plans: the bend loss was
-    # 0.2-0.83 s (median 0.32; one slowest hunter took 4.2 s, SITL captured at 4.74 s).
+    # takes more than bend_loss_s (times the time scaling) over a straight line of its
+    # length gets up to plan_attempts PSO runs, and flies the fastest. Fig. 6, 60 plans:
+    # the bend loss was 0.2-0.83 s (median 0.32; one slowest hunter took 4.2 s, SITL
+    # captured at 4.74 s).
     plan_attempts: int = field(default=3, metadata={"ge": 1})
     bend_loss_s: float = field(default=0.4, metadata={"ge": 0.0})
     # Time scaling (TrajectoryLimits.time_scaled): every trajectory flies the same path k
@@ -196,6 +198,8 @@ def stretchable(trajectory: Trajectory, duration: float) -> bool:
     """Whether ``trajectory`` may be stretched to ``duration`` (:data:`STRETCH_STEP_MPS`)."""
     k = duration / trajectory.duration if trajectory.duration > 0.0 else 1.0
     return float(trajectory.speed[0]) * (1.0 - 1.0 / max(k, 1.0)) < STRETCH_STEP_MPS
+
+
 STATIC_TARGET_MPS = 0.05  # a target slower than this is static: arrival times are free
 
 
@@ -475,7 +479,8 @@ class PSOStrategy:
         for _ in range(cfg.plan_attempts - 1):
             slow = [k for k, i in enumerate(idx)
                     if out_paths[i].length > float(np.linalg.norm(goals[k] - pos[i])) + 1e-6
-                    and self._bend_loss(out_paths[i], trajs[i]) > cfg.bend_loss_s]
+                    and self._bend_loss(out_paths[i], trajs[i])
+                    > cfg.bend_loss_s * cfg.time_scaling]
             if not slow:
                 break
             sub = [idx[k] for k in slow]
@@ -503,8 +508,8 @@ class PSOStrategy:
         """The path's trajectory from the hunter's velocity ``vel``, its end moved (blended
         along its length) to where the vertex will be on arrival (``vt`` the target's
         velocity; ``planned`` the arrival time the goal assumed): at the trajectory's real
-        duration, or at ``arrive`` if that is later (the trajectory is then stretched to
-        it: give one only where :func:`stretchable` allows)."""
+        duration, or at ``arrive`` if that is later (to be stretched to it: the trajectory
+        returned is not)."""
         pts = np.asarray(path.points, dtype=float)
         traj = self._parameterise(pts, vel)
         for _ in range(3):  # the moved end changes the duration a little: refine
@@ -519,7 +524,7 @@ class PSOStrategy:
             traj = self._parameterise(pts, vel)
             length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
             path = dataclasses.replace(path, points=pts, length=length)
-        return path, traj.stretched(arrive)
+        return path, traj
 
     def _intercept_together(
         self,
@@ -528,22 +533,27 @@ class PSOStrategy:
         kept: dict[int, float],
         vel: np.ndarray,
         vt: np.ndarray,
+        obstacles: tuple[Obstacle, ...],
     ) -> tuple[dict[int, PlannedPath], dict[int, Trajectory]]:
         """Arrival synchronisation against a moving target: each fresh hunter (at rest, or
         slow enough: :func:`stretchable`) that would arrive before the last one (fresh or
         ``kept``) re-aims at where its vertex will be at the last arrival and flies there
         stretched to arrive then. Only while that moves its end by at most
-        ``replan_distance`` (the path was checked against the obstacles for the end it
-        had)."""
+        ``replan_distance``, the re-aimed flight is still no later than the last one and
+        may be stretched, and it meets no obstacle (the path was planned for its own end);
+        otherwise the hunter keeps its own arrival."""
         last = arrival_time(trajs, kept)
         paths, trajs = dict(paths), dict(trajs)
         speed = float(np.linalg.norm(vt))
         for i, tr in list(trajs.items()):
             wait = last - tr.duration
-            if (wait <= 1e-6 or not stretchable(tr, last)
-                    or speed * wait > self.config.replan_distance):
+            if wait <= 1e-6 or speed * wait > self.config.replan_distance:
                 continue
-            paths[i], trajs[i] = self._timed(paths[i], vel[i], vt, tr.duration, arrive=last)
+            path, aimed = self._timed(paths[i], vel[i], vt, tr.duration, arrive=last)
+            if (aimed.duration > last + 1e-6 or not stretchable(aimed, last)
+                    or self._blocked(aimed, 0.0, aimed.end, obstacles)):
+                continue
+            paths[i], trajs[i] = path, aimed.stretched(last)
         return paths, trajs
 
     def _parameterise(self, pts: np.ndarray, vel: np.ndarray) -> Trajectory:
@@ -632,7 +642,7 @@ class PSOStrategy:
                 trajs = synchronized(trajs, kept, target.velocity)
             else:
                 paths, trajs = self._intercept_together(paths, trajs, kept, vel,
-                                                        target.velocity)
+                                                        target.velocity, obstacles)
         starts = np.full(n, float(t))
         all_paths: list[PlannedPath] = []
         trajectories: list[Trajectory] = []

@@ -174,8 +174,9 @@ class Trajectory:
         """The same path flown slower, to take ``duration`` (>= this one's): time scaled by
         ``k = duration / self.duration``, so at ``t`` it is where this one is at ``t / k``,
         with the speed / k, the acceleration / k^2 and the jerk / k^3 (the jerk window
-        grows k times). The start speed is divided by k too: stretch only a trajectory that
-        starts at rest. Shorter ``duration``: this one unchanged (limits are not raised)."""
+        grows k times). The start speed is divided by k too: stretch a trajectory that
+        starts at rest, or slowly enough for that step (``pso_strategy.stretchable``).
+        Shorter ``duration``: this one unchanged (limits are not raised)."""
         k = duration / self.duration if self.duration > 0.0 else 1.0
         if self.curve is None or not k > 1.0:
             return self

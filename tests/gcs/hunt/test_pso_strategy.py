@@ -306,6 +306,30 @@ def test_hunters_intercept_a_moving_target_together(synchronize):
         max(tr.duration for tr in unsynced.plan.trajectories), rel=1e-9)  # no later
 
 
+@pytest.mark.parametrize("speed", [1.0, 1.5])
+def test_a_fast_target_never_makes_the_synchronised_arrival_later(speed):
+    # re-aiming at the vertex at the last arrival lengthens the path of a hunter the
+    # target flies away from; capture must not wait longer for it, and every end stays an
+    # intercept (at 2 m/s and more the intercept's refinement itself is off by > 1 cm)
+    v = np.array([speed, 0.0, 0.0])
+    starts = np.array([(0.6, 0.0, 8.3), (4, -4, 3), (-4, 4, 3), (-4, -4, 4)], dtype=float)
+    hunters = [HunterState(i + 1, starts[i], np.zeros(3)) for i in range(4)]
+    target = TargetState(np.array([0.0, 0.0, 8.0]), v)
+    longest = []
+    for synchronize in (True, False):
+        cfg = PSOStrategyConfig(synchronize_arrival=synchronize, replan_period=None,
+                                avoidance=None, guard=None)
+        strategy = PSOStrategy(cfg, seed=2)
+        strategy.step(0.0, hunters, target, [])
+        plan = strategy.plan
+        longest.append(max(tr.duration for tr in plan.trajectories))
+        for i, traj in enumerate(plan.trajectories):  # every end is an intercept
+            t_end = plan.start(i) + traj.duration
+            np.testing.assert_allclose(traj.end, target.position + v * t_end
+                                       + plan.vertex_offset(i), atol=2e-3)
+    assert longest[0] <= longest[1] + 1e-9
+
+
 def test_a_stretch_steps_the_start_speed_by_less_than_a_tenth():
     moving = time_parameterise(np.linspace([0.0, 0.0, 5.0], [4.0, 0.0, 5.0], 20),
                                TrajectoryLimits(jerk_time_s=0.7), v_start=0.18)
@@ -339,12 +363,14 @@ def test_a_detour_slowed_by_its_bends_is_planned_again():
     assert np.median(default) <= np.median(once)
 
 
-def test_time_scaling_flies_the_same_plan_slower_and_smoother():
+@pytest.mark.parametrize("seed", [0, 4])
+def test_time_scaling_flies_the_same_plan_slower_and_smoother(seed):
     # Fig. 6 (a detour, re-runs, arrival synchronisation): scaling time changes no path
+    # (seed 0 re-ran different detours while the bend-loss threshold was not scaled)
     hunters = [HunterState(i + 1, FIG5_STARTS[i], np.zeros(3)) for i in range(4)]
     plans = []
     for k in (1.0, 1.2):
-        strategy = PSOStrategy(PSOStrategyConfig(time_scaling=k), seed=4)
+        strategy = PSOStrategy(PSOStrategyConfig(time_scaling=k), seed=seed)
         strategy.step(0.0, hunters, _static(0.0), [FIG6_CYL])
         plans.append(strategy.plan)
     base, slow = plans
