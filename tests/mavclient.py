@@ -230,6 +230,20 @@ class RawPeer:
         self.sock.sendto(data, self.dest if port is None else ("127.0.0.1", port))
         self.bytes_out += len(data)
 
+    def recv_ready(self, timeout: float) -> list:
+        """Messages of the datagrams waiting now, or of the first to arrive within
+        ``timeout`` s and those behind it (returns as soon as one came)."""
+        import select
+
+        out: list = []
+        wait = timeout
+        while select.select([self.sock], [], [], wait)[0]:
+            data, _ = self.sock.recvfrom(65535)
+            self.bytes_in += len(data)
+            out += [m for m in (self.parser.parse_buffer(data) or []) if m.get_type() != "BAD_DATA"]
+            wait = 0.0
+        return out
+
     def recv_all(self, timeout: float) -> list:
         """Messages of every datagram arriving within the next ``timeout`` s."""
         import select

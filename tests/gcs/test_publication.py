@@ -45,14 +45,37 @@ FLEET = FleetStatus(1.0, (VehicleStatus(1, True, 0.2, "Offboard", True, "in_air"
 PLAN = GcsPlan(1.0, (0, 0, 0), (10, 10, 10), vertices={1: (1.0, 2.0, 3.0)})
 
 
-def _collect(session, arena=ARENA):
+def _collect(session, arena=ARENA, publisher=None):
+    """A subscriber on ``session`` to the GCS state; with ``publisher`` (the other session),
+    returned once its declaration has reached that session through the router."""
     got: queue.Queue = queue.Queue()
 
     def on(sample: zenoh.Sample) -> None:
         part = str(sample.key_expr).rsplit("/", 1)[1]
         got.put((part, decode_gcs(sample.payload.to_bytes(), TYPES[part])))
 
-    return got, session.declare_subscriber(keys.gcs_selector(arena), on)
+    sub = session.declare_subscriber(keys.gcs_selector(arena), on)
+    if publisher is not None:
+        _routed(session, publisher)
+    return got, sub
+
+
+def _routed(subscriber_session, publisher_session, timeout: float = 10.0) -> None:
+    """Until a probe put on ``publisher_session`` reaches ``subscriber_session``. The router
+    forwards one session's declarations in order, so the subscriptions declared before the
+    probe's reach the publisher first: its first sample is not lost to a route not yet
+    made (under load the first status went unheard for 5 s)."""
+    heard = threading.Event()
+    probe = f"test/{ARENA}/probe"
+    sub = subscriber_session.declare_subscriber(probe, lambda _s: heard.set())
+    try:
+        for _ in range(int(timeout / 0.05)):
+            publisher_session.put(probe, b"?")
+            if heard.wait(0.05):
+                return
+        raise AssertionError("the subscription did not reach the publisher")
+    finally:
+        sub.undeclare()
 
 
 def _until(got: queue.Queue, part: str, timeout: float = 5.0):
@@ -64,7 +87,7 @@ def _until(got: queue.Queue, part: str, timeout: float = 5.0):
 
 def test_rates_phase_changes_and_events(sessions):
     a, b = sessions
-    got, sub = _collect(b)
+    got, sub = _collect(b, publisher=a)
     clock = Clock()
     pub = StatePublisher(a, ARENA, "t1", clock=clock)
     try:
@@ -123,7 +146,7 @@ def test_token_and_late_joiner(sessions):
 
 def test_thread_safe_events(sessions):
     a, b = sessions
-    got, sub = _collect(b)
+    got, sub = _collect(b, publisher=a)
     pub = StatePublisher(a, ARENA, "t3")
     try:
         def say(k: int) -> None:
@@ -146,7 +169,7 @@ def test_thread_safe_events(sessions):
 
 def test_a_plan_too_large_is_thinned_not_dropped(sessions):
     a, b = sessions
-    got, sub = _collect(b)
+    got, sub = _collect(b, publisher=a)
     pub = StatePublisher(a, ARENA, "t4")
     paths = {s: tuple((i * 0.001 + s, 1.234, 5.678) for i in range(256)) for s in range(1, 65)}
     try:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import socket
 import subprocess
 import sys
@@ -12,11 +13,17 @@ from typing import Any
 
 from tests.conftest import ROOT
 
+# The hunt's time limit in these runs (Fig. 7 ships 60 s): a moving target is tracked
+# until the limit, and 30 s (7.5 s of wall time at speed 4) leaves a fault injected at the
+# hunt's start room to show, at half the wall time of every such test
+HUNT_LIMIT_S = 30.0
+
 
 def scenario_file(tmp_path: Path, arena: str, scenario: str = "fig7") -> Path:
-    """A shipped scenario (Fig. 7 by default: a long hunt) in an arena of its own, so that
-    its processes can be told apart."""
+    """A shipped scenario (Fig. 7 by default: a long hunt, limited to :data:`HUNT_LIMIT_S`)
+    in an arena of its own, so that its processes can be told apart."""
     src = (ROOT / "mission" / "scenario" / "shipped" / f"{scenario}.toml").read_text()
+    src = re.sub(r"(?m)^time_limit_s = .*$", f"time_limit_s = {HUNT_LIMIT_S}", src)
     path = tmp_path / f"{arena}.toml"
     path.write_text(src.replace(f'name = "{scenario}"', f'name = "{arena}"', 2))
     return path

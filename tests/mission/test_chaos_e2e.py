@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from tests.mission.run_helpers import (
+    HUNT_LIMIT_S,
     ours,
     ports_free,
     report,
@@ -109,10 +110,10 @@ def test_the_world_killed_mid_hunt_holds_the_hunters_and_counts_the_time(tmp_pat
     r = report(tmp_path)
     kinds = [f["what"] for f in r["faults"]]
     assert "world_exited" in kinds and "picture_lost" in kinds
-    # Killed before the hunt began: the whole hunt (60 s) flew without a picture, and the
-    # hunters held instead of chasing a stale target: nobody reached a vertex.
+    # Killed before the hunt began: the whole hunt (its time limit) flew without a picture,
+    # and the hunters held instead of chasing a stale target: nobody reached a vertex.
     assert r["outcome"] == "not_captured" and proc.returncode == 1
-    assert r["picture_lost_s"] == pytest.approx(60.0, abs=1.0)
+    assert r["picture_lost_s"] == pytest.approx(HUNT_LIMIT_S, abs=1.0)
     assert r["total_path_length_m"] < 1.0
     for instance in range(4):
         assert _landed(tmp_path, instance)
@@ -228,7 +229,7 @@ def test_a_frozen_world_holds_the_hunt_which_resumes_when_it_is_back(tmp_path):
     import threading
 
     arena = "chaos-world-freeze"
-    proc = start_run(tmp_path, arena)  # Fig. 7: a 60 s hunt of a circling target
+    proc = start_run(tmp_path, arena)  # Fig. 7: a 30 s hunt of a circling target
     world = None
     try:
         wait_hunting(tmp_path, proc)

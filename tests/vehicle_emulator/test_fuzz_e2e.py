@@ -185,7 +185,7 @@ def test_hundred_thousand_hostile_frames(processes):
             deadline = time.monotonic() + 10
             echoed = False
             while not echoed and time.monotonic() < deadline:
-                for m in peer.recv_all(0.05):
+                for m in peer.recv_ready(0.05):  # at once when the echo is in
                     t = m.get_type()
                     if t == "COMMAND_ACK" and m.target_system == 246:
                         acks += 1
