@@ -75,9 +75,10 @@ def test_pso_flies_smoother_than_sliding_mode_on_fig5(tmp_path):
     ("scenario", "length_ratio"),
     [
         # attitude control (the GCS's cascade PI at 50 Hz), seed 1, measured before the time
-        # scaling (0.7 s jerk window, obstacle margin 0.4 m; 5-seed means with it: 1.021 /
-        # 1.018 / 1.027 / 1.025): fig4 1.021 / 3.28 s of 2.87 s; fig5 1.022 / 3.76 of
-        # 3.31; fig6 1.033 / 4.14 of 3.31; fig7 1.026 / 4.24 of 3.88 (0.3 s window: 1.024,
+        # scaling (0.7 s jerk window, obstacle margin 0.4 m; 5-seed means with it and the
+        # moving-target synchronisation: 1.021 / 1.017 / 1.027 / 1.015): fig4 1.021 / 3.28 s
+        # of 2.87 s; fig5 1.022 / 3.76 of 3.31; fig6 1.033 / 4.14 of 3.31; fig7 1.026 / 4.24
+        # of 3.88 (0.3 s window: 1.024,
         # 1.028, 1.045, 1.030; with position control's 0.25 m margin fig6 1.038 / 4.64 s).
         # Before the tuning (gains 1/2/0.4, tilt 35 deg, no reference delay, yaw jumps):
         # 1.016 / 1.053 / 1.068 / 1.055.
