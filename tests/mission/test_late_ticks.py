@@ -30,12 +30,17 @@ class StallingBackend(InProcessBackend):
         await super().advance(dt)
 
 
-def test_a_stalled_hunt_tick_is_counted_and_reported(tmp_path, capsys):
+def _fig4(backend_class):
+    """A Fig. 4 hunt mission on an in-process backend of ``backend_class``."""
     scenario = load_scenario(find_scenario("fig4"))
-    backend = StallingBackend(
+    backend = backend_class(
         scenario.world_description(), scenario.vehicles.homes, scenario.vehicles.params
     )
-    mission = HuntMission(scenario, backend)
+    return HuntMission(scenario, backend), backend
+
+
+def test_a_stalled_hunt_tick_is_counted_and_reported(tmp_path, capsys):
+    mission, backend = _fig4(StallingBackend)
 
     async def fly():
         await mission.takeoff()
@@ -67,11 +72,7 @@ def test_a_failed_approach_gives_the_frozen_heap_back():
     # a console outlives a run whose approach failed: its heap must not stay frozen
     from mission.errors import VehicleFault
 
-    scenario = load_scenario(find_scenario("fig4"))
-    backend = InProcessBackend(
-        scenario.world_description(), scenario.vehicles.homes, scenario.vehicles.params
-    )
-    mission = HuntMission(scenario, backend)
+    mission, _ = _fig4(InProcessBackend)
 
     async def fly():
         await mission.takeoff()
