@@ -210,17 +210,14 @@ def arrival_time(trajectories: dict[int, Trajectory], kept: dict[int, float]) ->
 
 
 def synchronized(
-    trajectories: dict[int, Trajectory],
-    kept: dict[int, float],
-    target_velocity: np.ndarray,
+    trajectories: dict[int, Trajectory], kept: dict[int, float]
 ) -> dict[int, Trajectory]:
-    """The fresh ``trajectories`` (by hunter) stretched in time to arrive with the last of
-    them and of the ``kept`` ones, when the target is static; those that start too fast to
-    be slowed at once are left as they are (:func:`stretchable`). The formation closes all at once,
-    and every early hunter flies the same path with less speed, acceleration and jerk
-    (:meth:`Trajectory.stretched`). A moving target: :meth:`PSOStrategy._intercept_together`."""
-    if float(np.linalg.norm(target_velocity)) >= STATIC_TARGET_MPS or not trajectories:
-        return trajectories
+    """Toward a static target: the fresh ``trajectories`` (by hunter) stretched in time to
+    arrive with the last of them and of the ``kept`` ones; those that start too fast to be
+    slowed at once are left as they are (:func:`stretchable`). The formation closes all at
+    once, and every early hunter flies the same path with less speed, acceleration and
+    jerk (:meth:`Trajectory.stretched`). A moving target:
+    :meth:`PSOStrategy._intercept_together`."""
     last = arrival_time(trajectories, kept)
     return {
         i: tr.stretched(last) if stretchable(tr, last) else tr
@@ -639,7 +636,7 @@ class PSOStrategy:
             kept = {int(i): old.start(int(i)) + old.trajectories[int(i)].duration - t
                     for i in np.flatnonzero(keep)} if old is not None else {}
             if float(np.linalg.norm(target.velocity)) < STATIC_TARGET_MPS:
-                trajs = synchronized(trajs, kept, target.velocity)
+                trajs = synchronized(trajs, kept)
             else:
                 paths, trajs = self._intercept_together(paths, trajs, kept, vel,
                                                         target.velocity, obstacles)

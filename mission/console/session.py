@@ -271,23 +271,16 @@ class ConsoleSession:
         self.emit(text, style)
 
     def pass_events(self) -> None:
-        """The vehicles' events since the last look, to the event log."""
-        if self.backend is not None:
-            for text, style in self.events():
-                self.emit(text, style)
-
-    def events(self) -> list[tuple[str, str]]:
-        """Vehicle events since the last call, as log lines (text, style)."""
-        assert self.backend is not None
-        out = []
+        """The vehicles' events since the last look, to the event log (text, style)."""
+        if self.backend is None:
+            return
         for e in self.backend.take_events():
             style = ""
             if e.kind == "link_lost" or "CRITICAL" in e.text or "EMERGENCY" in e.text:
                 style = "red"
             elif e.kind == "link_back" or "WARNING" in e.text:
                 style = "yellow"
-            out.append((f"{e.t:7.2f}  v{e.sysid}  {e.text}", style))
-        return out
+            self.emit(f"{e.t:7.2f}  v{e.sysid}  {e.text}", style)
 
     def _set_phase(self, phase: str) -> None:
         if phase != self.phase:
