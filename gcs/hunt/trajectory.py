@@ -35,6 +35,23 @@ From rest ``sigma = 0`` (it starts at rest at the start); a trajectory that star
 (a replan in flight, ``v_start`` > 0) extends ``s`` backwards at ``v_start`` and shifts the
 window by ``sigma = (W / 2) min(1, v_start / 1 m/s)``, so its first sample is within a few
 centimetres of the start at about ``v_start``.
+
+Minimum-jerk time law (``TrajectoryLimits.min_jerk_extra_s`` = ``E``, not None): the arc
+length is the quintic in time that minimises the integrated squared jerk between rest (or
+``v_start``, zero acceleration) at the start and rest at the end,
+``s = L q(u) + v_start T h(u)`` with ``u = t / T``, ``q = 10 u^3 - 15 u^4 + 6 u^5`` and
+``h = u (1 - u)^3 (1 + 3 u)``. It lasts ``T`` = the profile's time-optimal duration plus
+``E``, longer if it must be to keep within every limit above (checked along the path; the
+quintic's speed peaks mid-way, 1.875 L / T, where a bend may cap it). Where no such ``T``
+exists (``v_start`` so high for the length that the quintic would back up or overshoot)
+the S-curve above is flown instead, and also where the limits would stretch the quintic
+beyond :data:`MIN_JERK_MAX_STRETCH` of that (a tight bend mid-path, where the quintic's
+speed peaks, slows all of it; the S-curve slows at the bend alone). Why: for one duration
+no time law has less jerk (``720 L^2 / T^5`` integrated; the S-curve stretched to the same
+duration has 1.75 times as much), and a hunter counts as arrived once within the capture
+radius, so its last tenths of a metre, which the quintic flies slowly, overlap the capture
+hold: at the same capture time it flies longer and smoother than the S-curve
+(``bench/bench_time_law.py``).
 """
 
 from __future__ import annotations
@@ -112,21 +129,25 @@ class TrajectoryLimits:
     vz_up_max: float | None = 3.0
     vz_down_max: float | None = 1.5
     jerk_time_s: float = 0.0  # moving-average window of the time law (module docstring)
+    # the minimum-jerk time law: its duration over the time-optimal one (s); None: S-curve
+    min_jerk_extra_s: float | None = None
 
     def __post_init__(self) -> None:
         if not (self.v_max > 0.0 and self.a_max > 0.0 and 0.0 < self.lateral_frac < 1.0):
             raise ValueError("need v_max > 0, a_max > 0 and 0 < lateral_frac < 1")
         if not self.jerk_time_s >= 0.0:
             raise ValueError("jerk_time_s must be >= 0")
+        if self.min_jerk_extra_s is not None and not self.min_jerk_extra_s >= 0.0:
+            raise ValueError("min_jerk_extra_s must be >= 0 (or None)")
         for vz in (self.vz_up_max, self.vz_down_max):
             if vz is not None and not vz > 0.0:
                 raise ValueError("vz_up_max and vz_down_max must be positive (or None)")
 
     def time_scaled(self, k: float) -> TrajectoryLimits:
         """The limits whose time law is this one's slowed by ``k`` >= 1: speeds / k,
-        acceleration / k^2, the jerk window * k. Every rest-to-rest trajectory over a path
-        then takes k times as long, passes the same points at k times the time, and has its
-        jerk divided by k^3."""
+        acceleration / k^2, the jerk window and the minimum-jerk law's extra time * k. Every
+        rest-to-rest trajectory over a path then takes k times as long, passes the same
+        points at k times the time, and has its jerk divided by k^3."""
         if not k >= 1.0:
             raise ValueError("time scaling must be >= 1")
         if k == 1.0:
@@ -142,7 +163,15 @@ class TrajectoryLimits:
             vz_up_max=slower(self.vz_up_max),
             vz_down_max=slower(self.vz_down_max),
             jerk_time_s=self.jerk_time_s * k,
+            min_jerk_extra_s=None if self.min_jerk_extra_s is None else self.min_jerk_extra_s * k,
         )
+
+    def flight_time(self, distance: float) -> float:
+        """How long a trajectory takes over a straight line of ``distance`` m from rest:
+        the time-optimal time plus the minimum-jerk law's extra time (or the S-curve's
+        jerk window)."""
+        extra = self.jerk_time_s if self.min_jerk_extra_s is None else self.min_jerk_extra_s
+        return rest_to_rest_time(distance, self) + extra
 
 
 DEFAULT_TRAJECTORY_LIMITS = TrajectoryLimits()
@@ -161,10 +190,17 @@ class Trajectory:
     end: np.ndarray  # (3,)
     window: float = 0.0  # jerk limit: moving-average window W of the time law (s)
     shift: float = 0.0  # the window's shift sigma (s), 0 <= sigma <= W / 2
+    min_jerk_s: float = 0.0  # > 0: the minimum-jerk law of this duration (module docstring)
 
     @property
     def duration(self) -> float:
+        if self.min_jerk_s > 0.0:
+            return self.min_jerk_s
         return float(self.times[-1]) + self.window - self.shift
+
+    @property
+    def start_speed(self) -> float:
+        return float(self.speed[0])
 
     @property
     def length(self) -> float:
@@ -183,6 +219,7 @@ class Trajectory:
         return dataclasses.replace(
             self, times=self.times * k, speed=self.speed / k,
             tangential=self.tangential / (k * k), window=self.window * k, shift=self.shift * k,
+            min_jerk_s=self.min_jerk_s * k,
         )
 
     def _law(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -219,7 +256,9 @@ class Trajectory:
             out = (pos, zero, zero.copy())
         else:
             ended = t_arr >= self.duration
-            if self.window > 0.0:
+            if self.min_jerk_s > 0.0:
+                s, v, a = _min_jerk(t_arr, self.min_jerk_s, self.length, self.start_speed)
+            elif self.window > 0.0:
                 w = self.window
                 hi = np.maximum(t_arr, 0.0) + self.shift
                 s1, v1, _, i1 = self._law(hi)
@@ -247,6 +286,81 @@ class Trajectory:
         if scalar:
             return out[0][0], out[1][0], out[2][0]
         return out
+
+
+def _min_jerk(
+    t: np.ndarray, duration: float, length: float, v_start: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Arc length, speed and tangential acceleration of the minimum-jerk law at ``t``
+    (module docstring); before 0 at ``v_start`` backwards, after the end at rest."""
+    u = np.clip(t / duration, 0.0, 1.0)
+    q = u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
+    q1 = 30.0 * u * u * (1.0 - u) ** 2
+    q2 = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u)
+    h = u * (1.0 - u) ** 3 * (1.0 + 3.0 * u)
+    h1 = (1.0 - u) ** 2 * (1.0 + 2.0 * u - 15.0 * u * u)
+    h2 = 12.0 * u * (1.0 - u) * (5.0 * u - 3.0)
+    vt = v_start * duration
+    s = length * q + vt * h
+    v = (length * q1 + vt * h1) / duration
+    a = (length * q2 + vt * h2) / (duration * duration)
+    before = t < 0.0
+    return (np.where(before, v_start * t, s), np.where(before, v_start, v),
+            np.where(before, 0.0, a))
+
+
+_MJ_CHECK = np.linspace(0.0, 1.0, 201)  # where the minimum-jerk law is checked (of T)
+_MJ_GROW = 1.05  # ... how much longer it is made each time it breaks a limit
+# A bend mid-path caps the quintic's speed where it peaks, and slows the whole flight (30
+# Fig. 6 detours: 1.25-1.9 x the time-optimal flight plus the extra time): beyond this, the
+# S-curve, which slows at the bend alone, is flown
+MIN_JERK_MAX_STRETCH = 1.1
+_MJ_BISECT = 5  # ... and then the last step is halved this often (to 0.15 %)
+
+
+def _min_jerk_fits(
+    duration: float, length: float, v_start: float, arc: np.ndarray, v2_lim: np.ndarray,
+    kappa: np.ndarray, a_max: float,
+) -> bool | None:
+    """Whether the minimum-jerk law of ``duration`` keeps within the speed limits ``v2_lim``
+    (squared, at ``arc``) and the friction circle; None where it backs up or overshoots the
+    end (a longer one would only do more of that)."""
+    s, v, a = _min_jerk(_MJ_CHECK * duration, duration, length, v_start)
+    if float(v.min()) < -1e-9 or float(s.max()) > length * (1.0 + 1e-9):
+        return None
+    v2 = v * v
+    kap = np.interp(s, arc, kappa)
+    return bool(np.all(v2 <= np.interp(s, arc, v2_lim) * (1.0 + 1e-9))
+                and np.all(a * a + (kap * v2) ** 2 <= a_max * a_max * (1.0 + 1e-9)))
+
+
+def _min_jerk_duration(
+    duration: float, longest: float, length: float, v_start: float, arc: np.ndarray,
+    v2_lim: np.ndarray, kappa: np.ndarray, a_max: float,
+) -> float | None:
+    """``duration``, or the shortest longer one up to ``longest`` (to 0.15 %) with which the
+    minimum-jerk law keeps within the limits (:func:`_min_jerk_fits`); None if there is
+    none."""
+    def fits(d: float) -> bool | None:
+        return _min_jerk_fits(d, length, v_start, arc, v2_lim, kappa, a_max)
+
+    ok = fits(duration)
+    if ok:
+        return duration
+    while duration < longest:
+        if ok is None:
+            return None
+        short, duration = duration, min(duration * _MJ_GROW, longest)
+        ok = fits(duration)
+        if ok:
+            for _ in range(_MJ_BISECT):
+                mid = 0.5 * (short + duration)
+                if fits(mid):
+                    duration = mid
+                else:
+                    short = mid
+            return duration
+    return None
 
 
 def _stationary(point: np.ndarray) -> Trajectory:
@@ -324,6 +438,13 @@ def time_parameterise(
     tangential = (v2a[1:] - v2a[:-1]) / (2.0 * ds)
     dt = 2.0 * ds / np.maximum(speed[1:] + speed[:-1], 1e-12)
     times = np.concatenate([[0.0], np.cumsum(dt)])
+    if limits.min_jerk_extra_s is not None:
+        wanted = float(times[-1]) + limits.min_jerk_extra_s
+        mj = _min_jerk_duration(wanted, wanted * MIN_JERK_MAX_STRETCH, float(arc[-1]),
+                                float(speed[0]), arc, v2_lim, kappa_node, a_max)
+        if mj is not None:
+            return Trajectory(times=times, arc=arc, speed=speed, tangential=tangential,
+                              curve=curve, start=curve(0.0), end=pts[-1].copy(), min_jerk_s=mj)
     window = float(limits.jerk_time_s)
     shift = 0.5 * window * min(1.0, float(speed[0]) / _SHIFT_FULL_SPEED)
     return Trajectory(times=times, arc=arc, speed=speed, tangential=tangential, curve=curve,

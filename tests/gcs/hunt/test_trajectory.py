@@ -247,3 +247,72 @@ def test_time_scaled_limits_fly_the_same_path_k_times_slower():
     assert limits.time_scaled(1.0) is limits
     with pytest.raises(ValueError, match="time scaling"):
         limits.time_scaled(0.9)
+
+
+MIN_JERK = TrajectoryLimits(jerk_time_s=0.7, min_jerk_extra_s=1.2)
+
+
+def test_min_jerk_law_is_the_quintic_ending_at_rest_on_the_end():
+    pts = np.linspace([4.0, 4.0, 5.0], [1.0, 1.0, 4.0], 50)
+    plain = time_parameterise(pts)
+    traj = time_parameterise(pts, MIN_JERK)
+    assert traj.duration == pytest.approx(plain.duration + 1.2)  # 1.93 s time-optimal + 1.2
+    assert MIN_JERK.flight_time(plain.length) == pytest.approx(traj.duration, rel=1e-3)
+    t = np.linspace(0.0, traj.duration + 0.5, 8001)
+    p, v, a = traj.sample(t)
+    h = t[1] - t[0]
+    np.testing.assert_allclose(p[0], [4.0, 4.0, 5.0], atol=1e-9)
+    np.testing.assert_allclose(p[-1], [1.0, 1.0, 4.0], atol=1e-12)
+    assert np.linalg.norm(a[0]) < 1e-9 and np.linalg.norm(v[t >= traj.duration], axis=1).max() == 0
+    np.testing.assert_allclose(np.gradient(p, h, axis=0)[2:-2], v[2:-2], atol=2e-4)
+    np.testing.assert_allclose(np.gradient(v, h, axis=0)[2:-2], a[2:-2], atol=2e-3)
+    # the quintic's peak speed 1.875 L / T and its integrated squared jerk 720 L^2 / T^5:
+    # the least any time law of that duration has (the S-curve stretched to it: 1.75 x)
+    length, dur = plain.length, traj.duration
+    assert np.linalg.norm(v, axis=1).max() == pytest.approx(1.875 * length / dur, rel=1e-4)
+    jerk = np.diff(a, axis=0) / h
+    squared = float(np.sum(jerk**2) * h)
+    assert squared == pytest.approx(720.0 * length**2 / dur**5, rel=1e-3)
+    s_curve = time_parameterise(pts, TrajectoryLimits(jerk_time_s=0.7)).stretched(dur)
+    a_s = s_curve.sample(t)[2]
+    assert float(np.sum((np.diff(a_s, axis=0) / h) ** 2) * h) > 1.6 * squared
+    # stretched and time-scaled like the S-curve: the same points k times later
+    k = 1.3
+    slow = traj.stretched(k * dur)
+    np.testing.assert_allclose(slow.sample(k * t)[0], p, atol=1e-9)
+    scaled = time_parameterise(pts, MIN_JERK.time_scaled(k))
+    assert scaled.duration == pytest.approx(k * dur, rel=1e-9)
+    np.testing.assert_allclose(scaled.sample(k * t)[0], p, atol=1e-9)
+
+
+def test_min_jerk_law_keeps_the_curvature_limit_or_gives_way_to_the_s_curve():
+    # a quarter circle of radius 1 m: v^2 / r <= 0.8 a_max caps the speed at 2 m/s
+    th = np.linspace(0.0, np.pi / 2, 60)
+    arc = np.column_stack([np.cos(th), np.sin(th), np.full_like(th, 5.0)])
+    traj = time_parameterise(arc, MIN_JERK)
+    assert traj.min_jerk_s > 0.0  # 1.57 m at up to 2 m/s: the quintic still fits
+    v = np.linalg.norm(traj.sample(np.linspace(0.0, traj.duration, 2001))[1], axis=1)
+    assert v.max() <= 2.0 * (1.0 + 1e-3)
+    # a long straight with a tight bend mid-way: the quintic would have to fly all of it
+    # slowly; the S-curve slows at the bend alone
+    th = np.linspace(np.pi, np.pi / 2, 30)
+    corner = np.column_stack([0.05 * np.cos(th), 0.05 * np.sin(th) - 0.05, np.full(30, 5.0)])
+    bend = np.vstack([np.linspace([-6.0, -6.0, 5.0], [-1.0, -0.05, 5.0], 30), corner[1:],
+                      np.linspace([0.0, 0.0, 5.0], [6.0, 0.0, 5.0], 30)[1:]])
+    slow = time_parameterise(bend, MIN_JERK)
+    assert slow.min_jerk_s == 0.0 and slow.window == pytest.approx(0.7)
+
+
+def test_min_jerk_law_from_a_moving_start():
+    line = np.linspace([0.0, 0.0, 5.0], [6.0, 0.0, 5.0], 20)
+    traj = time_parameterise(line, MIN_JERK, v_start=1.0)
+    assert traj.min_jerk_s > 0.0
+    t = np.linspace(0.0, traj.duration, 2001)
+    p, v, a = traj.sample(t)
+    np.testing.assert_allclose(v[0], [1.0, 0.0, 0.0], atol=1e-12)  # no velocity step
+    assert np.linalg.norm(a[0]) < 1e-9
+    assert v[:, 0].min() >= 0.0 and p[:, 0].max() <= 6.0 + 1e-9  # neither backs nor overshoots
+    # too fast for the length: the quintic would overshoot and back up; the S-curve flies it
+    short = time_parameterise(np.linspace([0.0, 0.0, 5.0], [1.0, 0.0, 5.0], 10), MIN_JERK,
+                              v_start=2.0)
+    assert short.min_jerk_s == 0.0 and short.window > 0.0
