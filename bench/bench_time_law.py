@@ -1,12 +1,14 @@
-"""Benchmark the PSO strategy's time scaling: smoothness (RMS jerk) against capture time.
+"""Benchmark the PSO strategy's time law: smoothness (RMS jerk) against capture time.
 
-Run: ``python bench/bench_time_scaling.py`` (options: ``--scalings`` (default
-1.0,1.05,1.1,1.15,1.2,1.3), ``--seeds`` (default 5), ``--figures``, ``--jobs`` (default 2),
-``--control position|attitude``).
+Run: ``python bench/bench_time_law.py`` (options: ``--laws`` (default
+s1.0,s1.1,s1.2,s1.3,m0.8,m1.0,m1.2,m1.4), ``--seeds`` (default 5), ``--figures``,
+``--jobs`` (default 2), ``--control position|attitude``).
 
-In-process runs of Figs. 4-7: the PSO strategy at each ``time_scaling`` (its
-``[strategy.params]``, :class:`gcs.hunt.pso_strategy.PSOStrategyConfig`) and the two
-baselines once, all on the same seeds. Prints, per figure and scaling, the mean capture
+In-process runs of Figs. 4-7: the PSO strategy with each time law (``sK``: the S-curve at
+``time_scaling`` K; ``mE``: the minimum-jerk law lasting the time-optimal flight plus
+``min_jerk_extra_s`` E; :class:`gcs.hunt.pso_strategy.PSOStrategyConfig`, set through
+``[strategy.params]``) and the two baselines once, all on the same seeds. Prints, per
+figure and law, the mean capture
 time over the capture-time bound, the length over the lower bound and the RMS jerk; the
 baselines' rows give the jerk the issue's smoothness aim compares with, and ``aims``
 marks a PSO row whose capture is within 1.3 x the bound (1.2 x on Fig. 7, the moving
@@ -33,11 +35,21 @@ from mission.scenario import find_scenario, load_scenario  # noqa: E402
 CAPTURE_AIM = {"fig7": 1.2}  # else 1.3 x the capture-time bound
 
 
-def fly(job: tuple[str, str, float | None, int, str, Path]) -> dict[str, Any]:
-    figure, strategy, scaling, seed, control, out = job
+def law_params(law: str) -> dict[str, float | None]:
+    """The ``[strategy.params]`` of a ``--laws`` entry (module docstring)."""
+    kind, value = law[:1], float(law[1:])
+    if kind == "s":
+        return {"min_jerk_extra_s": None, "time_scaling": value}
+    if kind == "m":
+        return {"min_jerk_extra_s": value, "time_scaling": 1.0}
+    raise ValueError(f"a time law is sK or mE, got {law!r}")
+
+
+def fly(job: tuple[str, str, str | None, int, str, Path]) -> dict[str, Any]:
+    figure, strategy, law, seed, control, out = job
     sc = load_scenario(find_scenario(figure)).with_overrides(strategy=strategy, seed=seed)
-    if scaling is not None:
-        params = dict(sc.strategy.params, time_scaling=scaling)
+    if law is not None:
+        params = dict(sc.strategy.params, **law_params(law))
         sc = dataclasses.replace(sc, strategy=dataclasses.replace(sc.strategy, params=params))
     options = RunOptions(out_dir=out, mode="inprocess", control=control, plots=False,
                          progress=False)
@@ -66,18 +78,20 @@ def summary(reports: list[dict[str, Any]]) -> dict[str, float]:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--scalings", default="1.0,1.05,1.1,1.15,1.2,1.3")
+    p.add_argument("--laws", default="s1.0,s1.1,s1.2,s1.3,m0.8,m1.0,m1.2,m1.4")
     p.add_argument("--seeds", type=int, default=5)
     p.add_argument("--figures", default="fig4,fig5,fig6,fig7")
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--control", choices=("position", "attitude"), default="position")
     args = p.parse_args(argv)
-    out = Path(tempfile.mkdtemp(prefix="bench_time_scaling-"))
-    scalings = [float(k) for k in args.scalings.split(",")]
+    out = Path(tempfile.mkdtemp(prefix="bench_time_law-"))
+    laws = args.laws.split(",")
+    for law in laws:
+        law_params(law)
     figures = args.figures.split(",")
-    rows: list[tuple[str, str, float | None]] = [
+    rows: list[tuple[str, str, str | None]] = [
         (f, s, None) for f in figures for s in ("flocking", "sliding_mode")
-    ] + [(f, "pso", k) for f in figures for k in scalings]
+    ] + [(f, "pso", k) for f in figures for k in laws]
     jobs = [
         (f, s, k, seed, args.control, out / f"{f}-{s}-{k}-{seed}")
         for f, s, k in rows for seed in range(1, args.seeds + 1)
@@ -86,16 +100,16 @@ def main(argv: list[str] | None = None) -> int:
     with ProcessPoolExecutor(args.jobs) as pool:
         reports = list(pool.map(fly, jobs))
     wall = time.perf_counter() - t0
-    by_row: dict[tuple[str, str, float | None], list[dict[str, Any]]] = {}
+    by_row: dict[tuple[str, str, str | None], list[dict[str, Any]]] = {}
     for job, report in zip(jobs, reports, strict=True):
         by_row.setdefault(job[:3], []).append(report)
     print(f"{args.control} control, in-process, {args.seeds} seeds, {len(jobs)} runs in "
           f"{wall:.0f} s (jobs {args.jobs})")
-    print(f"{'figure':6} {'strategy':13} {'k':>5} {'captured':>8} {'capture s':>9} "
+    print(f"{'figure':6} {'strategy':13} {'law':>5} {'captured':>8} {'capture s':>9} "
           f"{'cap/bound':>9} {'len/bound':>9} {'rms jerk':>8} {'coll':>4}  aims")
     for f in figures:
         base = {s: summary(by_row[(f, s, None)]) for s in ("flocking", "sliding_mode")}
-        for s, k in [("flocking", None), ("sliding_mode", None)] + [("pso", k) for k in scalings]:
+        for s, k in [("flocking", None), ("sliding_mode", None)] + [("pso", k) for k in laws]:
             m = base[s] if k is None else summary(by_row[(f, s, k)])
             aims = ""
             if k is not None:
@@ -103,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
                 smoother = "".join(c for c, b in (("f", "flocking"), ("s", "sliding_mode"))
                                    if m["rms_jerk"] <= base[b]["rms_jerk"])
                 aims = ("time " if in_time else "late ") + (smoother or "-")
-            print(f"{f:6} {s:13} {'' if k is None else f'{k:.2f}':>5} {m['captured']:>8} "
+            print(f"{f:6} {s:13} {k or '':>5} {m['captured']:>8} "
                   f"{m['capture_s']:>9.2f} {m['capture_over_bound']:>9.3f} "
                   f"{m['length_over_bound']:>9.3f} {m['rms_jerk']:>8.2f} "
                   f"{m['collisions']:>4}  {aims}")

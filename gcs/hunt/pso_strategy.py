@@ -65,7 +65,6 @@ from gcs.hunt.strategy import HunterState, Setpoint, TargetState
 from gcs.hunt.trajectory import (
     Trajectory,
     TrajectoryLimits,
-    rest_to_rest_time,
     time_parameterise,
 )
 
@@ -135,13 +134,19 @@ class PSOStrategyConfig:
     # captured at 4.74 s).
     plan_attempts: int = field(default=3, metadata={"ge": 1})
     bend_loss_s: float = field(default=0.4, metadata={"ge": 0.0})
+    # The time law (gcs.hunt.trajectory): the minimum-jerk quintic lasting the time-optimal
+    # flight plus min_jerk_extra_s, its slow last part overlapping the capture hold; None:
+    # the S-curve (jerk_time_s window), the fastest. 1.2 s, in-process, 5 seeds, Figs. 4-7
+    # (against the S-curve at time scaling 1.1): capture 3.70 / 4.13 / 4.22 / 4.56 s (3.50 /
+    # 3.89 / 3.96 / 4.32; bounds 2.87 / 3.31 / 3.31 / 3.88), RMS jerk 3.4 / 2.8 / 3.4 / 0.65
+    # (5.8 / 4.1 / 4.7 / 0.84; sliding mode 3.7 / 5.2 / 6.3 / 1.42, flocking 1.6 / 2.9 / 7.5
+    # / 0.92), lengths level.
+    min_jerk_extra_s: float | None = field(default=1.2, metadata={"ge": 0.0})
     # Time scaling (TrajectoryLimits.time_scaled): every trajectory flies the same path k
-    # times slower than the limits allow (jerk / k^3). Smoothness against capture time:
-    # in-process, 5 seeds, Figs. 4-7, k 1.0 -> 1.1: capture 3.41 / 3.65 / 3.72 / 4.08 ->
-    # 3.50 / 3.89 / 3.96 / 4.32 s (bounds 2.87 / 3.31 / 3.31 / 3.88), RMS jerk 7.2 / 5.6 /
-    # 6.1 / 1.38 -> 5.8 / 4.3 / 4.7 / 1.10 (sliding mode 3.7 / 5.2 / 6.3 / 1.42), lengths
-    # level; in SITL Fig. 6 1.018 -> 1.011 x the bound at the same capture time.
-    time_scaling: float = field(default=1.1, metadata={"ge": 1.0})
+    # times slower than the limits allow (jerk / k^3). With the S-curve, k 1.0 -> 1.1:
+    # capture 3.41 / 3.65 / 3.72 / 4.08 -> 3.50 / 3.89 / 3.96 / 4.32 s, RMS jerk 7.2 / 5.6 /
+    # 6.1 / 1.38 -> 5.8 / 4.3 / 4.7 / 1.10 (bench/bench_time_law.py).
+    time_scaling: float = field(default=1.0, metadata={"ge": 1.0})
 
 
 @dataclass(frozen=True, eq=False)
@@ -197,7 +202,7 @@ STRETCH_STEP_MPS = 0.1
 def stretchable(trajectory: Trajectory, duration: float) -> bool:
     """Whether ``trajectory`` may be stretched to ``duration`` (:data:`STRETCH_STEP_MPS`)."""
     k = duration / trajectory.duration if trajectory.duration > 0.0 else 1.0
-    return float(trajectory.speed[0]) * (1.0 - 1.0 / max(k, 1.0)) < STRETCH_STEP_MPS
+    return trajectory.start_speed * (1.0 - 1.0 / max(k, 1.0)) < STRETCH_STEP_MPS
 
 
 STATIC_TARGET_MPS = 0.05  # a target slower than this is static: arrival times are free
@@ -441,10 +446,9 @@ class PSOStrategy:
         if not idx:
             return {}, {}, 0
         # intercept: the vertex where it will be when the hunter arrives (constant target
-        # velocity); the arrival time from the straight-line rest-to-rest time (plus the
-        # jerk window the S-curve adds), refined
+        # velocity); the arrival time from the straight line's flight time, refined
         def flight(g: np.ndarray, i: int) -> float:
-            return rest_to_rest_time(float(np.linalg.norm(g - pos[i])), lim) + lim.jerk_time_s
+            return lim.flight_time(float(np.linalg.norm(g - pos[i])))
 
         eta = np.array([flight(vertices[i], i) for i in idx])
         for _ in range(3):
@@ -495,8 +499,7 @@ class PSOStrategy:
     def _bend_loss(self, path: PlannedPath, traj: Trajectory) -> float:
         """How much longer (s) the trajectory takes than a straight line of the path's length
         (from rest; a replan in flight starts faster, so it only looks better)."""
-        straight = rest_to_rest_time(path.length, self._limits()) + traj.window
-        return traj.duration - straight
+        return traj.duration - self._limits().flight_time(path.length)
 
     def _timed(
         self, path: PlannedPath, vel: np.ndarray, vt: np.ndarray, planned: float,
@@ -561,8 +564,10 @@ class PSOStrategy:
 
     def _limits(self) -> TrajectoryLimits:
         lim = self.config.limits
-        if lim.jerk_time_s != self.config.jerk_time_s:
-            lim = dataclasses.replace(lim, jerk_time_s=self.config.jerk_time_s)
+        if (lim.jerk_time_s, lim.min_jerk_extra_s) != (self.config.jerk_time_s,
+                                                        self.config.min_jerk_extra_s):
+            lim = dataclasses.replace(lim, jerk_time_s=self.config.jerk_time_s,
+                                      min_jerk_extra_s=self.config.min_jerk_extra_s)
         return lim.time_scaled(self.config.time_scaling)
 
     @property

@@ -356,10 +356,11 @@ def _slowest_flight_times(plan_attempts: int) -> np.ndarray:
 
 
 def test_a_detour_slowed_by_its_bends_is_planned_again():
-    # one PSO run per hunter: the detour round the pillar took up to 3.53 s (a 6.41 m plan
-    # in SITL took 4.16 s, capture 4.75 s); the fastest of up to three: at most 3.37 s
+    # one PSO run per hunter: the detour round the pillar took up to 4.04 s (the straight
+    # hunters 3.49 s); the fastest of up to three: at most 3.75 s (S-curve time law: 3.53
+    # and 3.37 s, 0.5 s less of extra time)
     once, default = _slowest_flight_times(1), _slowest_flight_times(3)
-    assert once.max() > 3.45 > default.max()
+    assert once.max() > 3.85 > default.max()
     assert np.median(default) <= np.median(once)
 
 
@@ -374,7 +375,8 @@ def test_time_scaling_flies_the_same_plan_slower_and_smoother(seed):
         strategy.step(0.0, hunters, _static(0.0), [FIG6_CYL])
         plans.append(strategy.plan)
     base, slow = plans
-    assert PSOStrategyConfig().time_scaling == 1.1  # the shipped trade (config comment)
+    # the shipped trade (config comments): the minimum-jerk law, unscaled
+    assert (PSOStrategyConfig().time_scaling, PSOStrategyConfig().min_jerk_extra_s) == (1.0, 1.2)
     for b, s, pb, ps in zip(base.trajectories, slow.trajectories, base.paths, slow.paths,
                             strict=True):
         np.testing.assert_allclose(ps.points, pb.points)
