@@ -5,10 +5,10 @@ s1.0,s1.1,s1.2,s1.3,m0.8,m1.0,m1.2,m1.4), ``--seeds`` (default 5), ``--figures``
 ``--jobs`` (default 2), ``--control position|attitude``).
 
 In-process runs of Figs. 4-7: the PSO strategy with each time law (``sK``: the S-curve at
-``time_scaling`` K; ``mE``: the minimum-jerk law lasting the time-optimal flight plus
-``min_jerk_extra_s`` E; :class:`gcs.hunt.pso_strategy.PSOStrategyConfig`, set through
-``[strategy.params]``) and the two baselines once, all on the same seeds. Prints, per
-figure and law, the mean capture
+``time_scaling`` K, ``time_law = "s_curve"``; ``mE``: the minimum-jerk law lasting the
+time-optimal flight plus ``min_jerk_extra_s`` E; set through ``[strategy.params]``,
+:class:`gcs.hunt.pso_strategy.PSOStrategyConfig`) and the two baselines once, all on the
+same seeds. Prints, per figure and law, the mean capture
 time over the capture-time bound, the length over the lower bound and the RMS jerk; the
 baselines' rows give the jerk the issue's smoothness aim compares with, and ``aims``
 marks a PSO row whose capture is within 1.3 x the bound (1.2 x on Fig. 7, the moving
@@ -35,13 +35,13 @@ from mission.scenario import find_scenario, load_scenario  # noqa: E402
 CAPTURE_AIM = {"fig7": 1.2}  # else 1.3 x the capture-time bound
 
 
-def law_params(law: str) -> dict[str, float | None]:
+def law_params(law: str) -> dict[str, float | str]:
     """The ``[strategy.params]`` of a ``--laws`` entry (module docstring)."""
     kind, value = law[:1], float(law[1:])
     if kind == "s":
-        return {"min_jerk_extra_s": None, "time_scaling": value}
+        return {"time_law": "s_curve", "time_scaling": value}
     if kind == "m":
-        return {"min_jerk_extra_s": value, "time_scaling": 1.0}
+        return {"time_law": "min_jerk", "min_jerk_extra_s": value, "time_scaling": 1.0}
     raise ValueError(f"a time law is sK or mE, got {law!r}")
 
 

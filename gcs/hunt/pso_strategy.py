@@ -51,6 +51,7 @@ import logging
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 
@@ -134,14 +135,15 @@ class PSOStrategyConfig:
     # captured at 4.74 s).
     plan_attempts: int = field(default=3, metadata={"ge": 1})
     bend_loss_s: float = field(default=0.4, metadata={"ge": 0.0})
-    # The time law (gcs.hunt.trajectory): the minimum-jerk quintic lasting the time-optimal
-    # flight plus min_jerk_extra_s, its slow last part overlapping the capture hold; None:
-    # the S-curve (jerk_time_s window), the fastest. 1.2 s, in-process, 5 seeds, Figs. 4-7
-    # (against the S-curve at time scaling 1.1): capture 3.70 / 4.13 / 4.22 / 4.56 s (3.50 /
-    # 3.89 / 3.96 / 4.32; bounds 2.87 / 3.31 / 3.31 / 3.88), RMS jerk 3.4 / 2.8 / 3.4 / 0.65
+    # The time law (gcs.hunt.trajectory): "min_jerk", the quintic lasting the time-optimal
+    # flight plus min_jerk_extra_s, its slow last part overlapping the capture hold, or
+    # "s_curve" (the jerk_time_s window), the fastest. 1.2 s, in-process, 5 seeds, Figs. 4-7
+    # (against the S-curve at time scaling 1.1): capture 3.70 / 4.13 / 4.13 / 4.56 s (3.50 /
+    # 3.89 / 3.96 / 4.32; bounds 2.87 / 3.31 / 3.31 / 3.88), RMS jerk 3.4 / 2.8 / 3.9 / 0.65
     # (5.8 / 4.1 / 4.7 / 0.84; sliding mode 3.7 / 5.2 / 6.3 / 1.42, flocking 1.6 / 2.9 / 7.5
-    # / 0.92), lengths level.
-    min_jerk_extra_s: float | None = field(default=1.2, metadata={"ge": 0.0})
+    # / 0.92), lengths level (bench/bench_time_law.py).
+    time_law: Literal["min_jerk", "s_curve"] = "min_jerk"
+    min_jerk_extra_s: float = field(default=1.2, metadata={"ge": 0.0})
     # Time scaling (TrajectoryLimits.time_scaled): every trajectory flies the same path k
     # times slower than the limits allow (jerk / k^3). With the S-curve, k 1.0 -> 1.1:
     # capture 3.41 / 3.65 / 3.72 / 4.08 -> 3.50 / 3.89 / 3.96 / 4.32 s, RMS jerk 7.2 / 5.6 /
@@ -564,11 +566,11 @@ class PSOStrategy:
 
     def _limits(self) -> TrajectoryLimits:
         lim = self.config.limits
-        if (lim.jerk_time_s, lim.min_jerk_extra_s) != (self.config.jerk_time_s,
-                                                        self.config.min_jerk_extra_s):
-            lim = dataclasses.replace(lim, jerk_time_s=self.config.jerk_time_s,
-                                      min_jerk_extra_s=self.config.min_jerk_extra_s)
-        return lim.time_scaled(self.config.time_scaling)
+        cfg = self.config
+        extra = cfg.min_jerk_extra_s if cfg.time_law == "min_jerk" else None
+        if (lim.jerk_time_s, lim.min_jerk_extra_s) != (cfg.jerk_time_s, extra):
+            lim = dataclasses.replace(lim, jerk_time_s=cfg.jerk_time_s, min_jerk_extra_s=extra)
+        return lim.time_scaled(cfg.time_scaling)
 
     @property
     def feedforward(self) -> VehicleFeedForward | None:

@@ -376,7 +376,9 @@ def test_time_scaling_flies_the_same_plan_slower_and_smoother(seed):
         plans.append(strategy.plan)
     base, slow = plans
     # the shipped trade (config comments): the minimum-jerk law, unscaled
-    assert (PSOStrategyConfig().time_scaling, PSOStrategyConfig().min_jerk_extra_s) == (1.0, 1.2)
+    shipped = PSOStrategyConfig()
+    assert (shipped.time_law, shipped.min_jerk_extra_s, shipped.time_scaling) == (
+        "min_jerk", 1.2, 1.0)
     for b, s, pb, ps in zip(base.trajectories, slow.trajectories, base.paths, slow.paths,
                             strict=True):
         np.testing.assert_allclose(ps.points, pb.points)
@@ -389,3 +391,23 @@ def test_time_scaling_flies_the_same_plan_slower_and_smoother(seed):
         jerk = np.linalg.norm(np.diff(a, axis=0), axis=1) / h
         jerk0 = np.linalg.norm(np.diff(a0, axis=0), axis=1) / (h / 1.2)
         assert jerk.max() == pytest.approx(jerk0.max() / 1.2**3, rel=1e-6)
+
+
+def test_time_law_is_chosen_in_the_scenario():
+    from mission.strategies import StrategyParamsError, strategy_params
+
+    hunters = [HunterState(i + 1, FIG5_STARTS[i], np.zeros(3)) for i in range(4)]
+    laws = {}
+    for law in ("min_jerk", "s_curve"):
+        strategy = PSOStrategy(strategy_params("pso", {"time_law": law}), seed=0)
+        strategy.step(0.0, hunters, _static(0.0), [])
+        laws[law] = strategy.plan.trajectories
+    assert all(tr.min_jerk_s > 0.0 and tr.window == 0.0 for tr in laws["min_jerk"])
+    # (the early S-curves stretched to the last arrival: their window grows with them)
+    assert all(tr.min_jerk_s == 0.0 and tr.window >= 0.7 - 1e-9 for tr in laws["s_curve"])
+    # the same arrival order, the minimum-jerk law 0.5 s later (1.2 s over the time-optimal
+    # flight against the S-curve's 0.7 s window) or more where a limit stretched it
+    slowest = {law: max(tr.duration for tr in trs) for law, trs in laws.items()}
+    assert slowest["min_jerk"] >= slowest["s_curve"] + 0.5 - 1e-6
+    with pytest.raises(StrategyParamsError, match="strategy.params.time_law"):
+        strategy_params("pso", {"time_law": "quintic"})
