@@ -18,8 +18,8 @@ Between full re-plans only the hunters whose trajectory went bad are re-planned 
   velocity (``TargetState.velocity``; exact for a straight line, within centimetres for
   the figures' slow circle over a few seconds; an evasive target is not predictable and
   is simply re-planned against as its prediction moves). Each path ends where the vertex
-  will be when the hunter arrives (intercept: the arrival time from the rest-to-rest time
-  of the straight line, refined, then the path's end moved to where the vertex will be at
+  will be when the hunter arrives (intercept: the arrival time from the flight time over
+  the straight line, refined, then the path's end moved to where the vertex will be at
   the trajectory's real duration). A trajectory is re-planned when the vertex's predicted
   position at its arrival moved more than ``replan_distance`` from its end;
 - **it meets a moving obstacle**: each obstacle's velocity is estimated from its centre
@@ -94,7 +94,7 @@ class PSOStrategyConfig:
     nudge_max: float = field(default=0.3, metadata={"ge": 0.0})
     arena: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
     guard: GuardParams | None = field(default_factory=GuardParams)
-    # Tracking (module docstring): the time law's jerk window (TrajectoryLimits.jerk_time_s),
+    # Tracking (module docstring): the S-curve time law's jerk window (jerk_time_s),
     # how far ahead the acceleration feed-forward is sampled (the vehicle's tilt lag), and
     # the vehicle model the controller turns it into commands with (None: as planned).
     # 0.7 s (was 0.3): on Figs. 4-7 in-process every figure flew shorter (length / bound
@@ -130,9 +130,9 @@ class PSOStrategyConfig:
     synchronize_arrival: bool = True
     # A detour's bends slow its flight (the curvature limit): a hunter whose trajectory
     # takes more than bend_loss_s (times the time scaling) over a straight line of its
-    # length gets up to plan_attempts PSO runs, and flies the fastest. Fig. 6, 60 plans:
-    # the bend loss was 0.2-0.83 s (median 0.32; one slowest hunter took 4.2 s, SITL
-    # captured at 4.74 s).
+    # length flown on the same time law gets up to plan_attempts PSO runs, and flies the
+    # fastest. Fig. 6, 60 plans with the S-curve: the bend loss was 0.2-0.83 s (median
+    # 0.32; one slowest hunter took 4.2 s, SITL captured at 4.74 s).
     plan_attempts: int = field(default=3, metadata={"ge": 1})
     bend_loss_s: float = field(default=0.4, metadata={"ge": 0.0})
     # The time law (gcs.hunt.trajectory): "min_jerk", the quintic lasting the time-optimal
@@ -501,7 +501,8 @@ class PSOStrategy:
     def _bend_loss(self, path: PlannedPath, traj: Trajectory) -> float:
         """How much longer (s) the trajectory takes than a straight line of the path's length
         (from rest; a replan in flight starts faster, so it only looks better)."""
-        return traj.duration - self._limits().flight_time(path.length)
+        law = traj.min_jerk_s > 0.0  # the S-curve where the minimum-jerk law gave way
+        return traj.duration - self._limits().flight_time(path.length, min_jerk=law)
 
     def _timed(
         self, path: PlannedPath, vel: np.ndarray, vt: np.ndarray, planned: float,

@@ -48,9 +48,10 @@ the S-curve above is flown instead, and also where the limits would stretch the 
 beyond :data:`MIN_JERK_MAX_STRETCH` of that (a tight bend mid-path, where the quintic's
 speed peaks, slows all of it; the S-curve slows at the bend alone). Why: for one duration
 no time law has less jerk (``720 L^2 / T^5`` integrated; the S-curve stretched to the same
-duration has 1.75 times as much), and a hunter counts as arrived once within the capture
-radius, so its last tenths of a metre, which the quintic flies slowly, overlap the capture
-hold: at the same capture time it flies longer and smoother than the S-curve
+duration has 1.4 to 3 times as much for 1 to 20 m), and a hunter counts as arrived once
+within the capture radius, so its last tenths of a metre, which the quintic flies slowly,
+overlap the capture hold: at the same capture time it flies longer and smoother than the
+S-curve
 (``bench/bench_time_law.py``).
 """
 
@@ -166,12 +167,25 @@ class TrajectoryLimits:
             min_jerk_extra_s=None if self.min_jerk_extra_s is None else self.min_jerk_extra_s * k,
         )
 
-    def flight_time(self, distance: float) -> float:
-        """How long a trajectory takes over a straight line of ``distance`` m from rest:
-        the time-optimal time plus the minimum-jerk law's extra time (or the S-curve's
-        jerk window)."""
-        extra = self.jerk_time_s if self.min_jerk_extra_s is None else self.min_jerk_extra_s
-        return rest_to_rest_time(distance, self) + extra
+    def flight_time(self, distance: float, min_jerk: bool | None = None) -> float:
+        """How long a trajectory from rest takes over a level straight line of ``distance``
+        m (within 0.15 % of :func:`time_parameterise`'s): the time-optimal time plus the
+        S-curve's jerk window, or the minimum-jerk law's duration, the time-optimal time
+        plus ``min_jerk_extra_s``, longer where its peak speed ``1.875 d / T`` or
+        acceleration ``5.77 d / T^2`` would be above the limits. ``min_jerk``: that law's
+        (True; ``min_jerk_extra_s`` None counts as 0) or the S-curve's (False); None: the
+        one these limits fly the line with (the S-curve beyond
+        :data:`MIN_JERK_MAX_STRETCH`)."""
+        t_opt = rest_to_rest_time(distance, self)
+        if min_jerk is False or (min_jerk is None and self.min_jerk_extra_s is None):
+            return t_opt + self.jerk_time_s
+        d = max(float(distance), 0.0)
+        wanted = t_opt + (self.min_jerk_extra_s or 0.0)
+        fit = max(wanted, _MJ_PEAK_SPEED * d / self.v_max,
+                  math.sqrt(_MJ_PEAK_ACCEL * d / self.a_max))
+        if min_jerk is None and fit > wanted * MIN_JERK_MAX_STRETCH:
+            return t_opt + self.jerk_time_s
+        return fit
 
 
 DEFAULT_TRAJECTORY_LIMITS = TrajectoryLimits()
@@ -292,7 +306,7 @@ def _min_jerk(
     t: np.ndarray, duration: float, length: float, v_start: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Arc length, speed and tangential acceleration of the minimum-jerk law at ``t``
-    (module docstring); before 0 at ``v_start`` backwards, after the end at rest."""
+    (module docstring); after the end at rest."""
     u = np.clip(t / duration, 0.0, 1.0)
     q = u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
     q1 = 30.0 * u * u * (1.0 - u) ** 2
@@ -304,9 +318,7 @@ def _min_jerk(
     s = length * q + vt * h
     v = (length * q1 + vt * h1) / duration
     a = (length * q2 + vt * h2) / (duration * duration)
-    before = t < 0.0
-    return (np.where(before, v_start * t, s), np.where(before, v_start, v),
-            np.where(before, 0.0, a))
+    return s, v, a  # before 0: at the start with v_start (u clipped), as the S-curve
 
 
 _MJ_CHECK = np.linspace(0.0, 1.0, 201)  # where the minimum-jerk law is checked (of T)
@@ -315,6 +327,8 @@ _MJ_GROW = 1.05  # ... how much longer it is made each time it breaks a limit
 # Fig. 6 detours: 1.25-1.9 x the time-optimal flight plus the extra time): beyond this, the
 # S-curve, which slows at the bend alone, is flown
 MIN_JERK_MAX_STRETCH = 1.1
+_MJ_PEAK_SPEED = 1.875  # the quintic's peak speed, x L / T
+_MJ_PEAK_ACCEL = 10.0 / math.sqrt(3.0)  # ... and peak acceleration, x L / T^2
 _MJ_BISECT = 5  # ... and then the last step is halved this often (to 0.15 %)
 
 

@@ -316,3 +316,15 @@ def test_min_jerk_law_from_a_moving_start():
     short = time_parameterise(np.linspace([0.0, 0.0, 5.0], [1.0, 0.0, 5.0], 10), MIN_JERK,
                               v_start=2.0)
     assert short.min_jerk_s == 0.0 and short.window > 0.0
+
+
+@pytest.mark.parametrize("length", [1.0, 4.35, 6.6, 13.0, 15.0, 16.0, 20.0])
+def test_flight_time_is_the_duration_of_the_law_flown(length):
+    # past 12.5 m the quintic's peak speed 1.875 L / T would pass v_max; from 16 m on it
+    # would be stretched by more than MIN_JERK_MAX_STRETCH and the S-curve flies the line
+    line = np.array([[0.0, 0.0, 5.0], [length, 0.0, 5.0]])
+    traj = time_parameterise(line, MIN_JERK)
+    assert MIN_JERK.flight_time(length) == pytest.approx(traj.duration, rel=1.5e-3)
+    assert (traj.min_jerk_s > 0.0) == (length < 16.0)
+    s_curve = time_parameterise(line, TrajectoryLimits(jerk_time_s=0.7))
+    assert MIN_JERK.flight_time(length, min_jerk=False) == pytest.approx(s_curve.duration, rel=1e-3)
