@@ -323,13 +323,13 @@ def _min_jerk(
 
 _MJ_CHECK = np.linspace(0.0, 1.0, 201)  # where the minimum-jerk law is checked (of T)
 _MJ_GROW = 1.05  # ... how much longer it is made each time it breaks a limit
+_MJ_BISECT = 5  # ... and then the last step is halved this often (to 0.15 %)
+_MJ_PEAK_SPEED = 1.875  # the quintic's peak speed, x L / T
+_MJ_PEAK_ACCEL = 10.0 / math.sqrt(3.0)  # ... and peak acceleration, x L / T^2
 # A bend mid-path caps the quintic's speed where it peaks, and slows the whole flight (30
 # Fig. 6 detours: 1.25-1.9 x the time-optimal flight plus the extra time): beyond this, the
 # S-curve, which slows at the bend alone, is flown
 MIN_JERK_MAX_STRETCH = 1.1
-_MJ_PEAK_SPEED = 1.875  # the quintic's peak speed, x L / T
-_MJ_PEAK_ACCEL = 10.0 / math.sqrt(3.0)  # ... and peak acceleration, x L / T^2
-_MJ_BISECT = 5  # ... and then the last step is halved this often (to 0.15 %)
 
 
 def _min_jerk_fits(
