@@ -342,12 +342,12 @@ def test_a_stretch_steps_the_start_speed_by_less_than_a_tenth():
 
 def _slowest_flight_times(plan_attempts: int) -> np.ndarray:
     """Fig. 6 plans from 30 hunt starts (the starts +- 3 cm, as SITL's differ): the time
-    the slowest hunter's trajectory takes, the one capture waits for (unscaled time)."""
+    the slowest hunter's trajectory takes, the one capture waits for."""
     rng = np.random.default_rng(7)
     worst = []
     for seed in range(30):
         strategy = PSOStrategy(
-            PSOStrategyConfig(plan_attempts=plan_attempts, time_scaling=1.0), seed=seed)
+            PSOStrategyConfig(plan_attempts=plan_attempts), seed=seed)
         p = FIG5_STARTS + rng.normal(0.0, 0.03, FIG5_STARTS.shape)
         hunters = [HunterState(i + 1, p[i], np.zeros(3)) for i in range(4)]
         strategy.step(0.0, hunters, _static(0.0), [FIG6_CYL])
