@@ -4,8 +4,16 @@ Targets are given in the world ENU frame and converted to the vehicle's local
 NED (through :mod:`frames`) when set. One scheduler task sends every
 vehicle's latest setpoint at its fixed rate, on absolute deadlines of the
 event loop's clock (no drift, low jitter; a missed slot is skipped, never
-burst). Rates are simulation Hz: the wall period is 1 / (rate x K). A new
-target replaces the old one and goes out at the stream's next tick.
+burst). Rates are simulation Hz: the wall period is 1 / (rate x K).
+
+A new target replaces the old one and goes out at once, not at the stream's
+next slot: a controller ticking at the stream's rate would otherwise have
+each set-point wait for a slot it just missed (measured in SITL at speed 4:
+a median 0.021 s of simulation time, most of a GCS tick). The repeats are
+keep-alives: the first comes 1.5 periods after a fresh send (so that a
+controller's next tick, a little late, is not beaten by a copy of the old
+one), then one per period. Fresh sends are at least a quarter period apart,
+so a caller that sets faster than the rate cannot flood the link.
 """
 
 from __future__ import annotations
@@ -51,6 +59,8 @@ ATTITUDE_TYPE_MASK = (
 )
 SEND_TIMES_KEPT = 20000
 EARLY_S = 50e-6  # a timer may fire a hair before its deadline: send anyway
+KEEPALIVE_AFTER_FRESH = 1.5  # periods from a fresh send to the first repeat
+FRESH_GAP = 0.25  # periods two fresh sends are apart at least
 
 
 @dataclass(frozen=True)
@@ -134,6 +144,8 @@ class _Stream:
     started: float
     sent: int = 0
     skipped: int = 0
+    last_sent: float = -math.inf
+    fresh: bool = True  # the message has not been sent yet
 
 
 class SetpointScheduler:
@@ -154,10 +166,13 @@ class SetpointScheduler:
     ) -> None:
         """Stream ``message`` every ``period`` wall seconds (replacing what ``key`` sent)."""
         s = self._streams.get(key)
-        if s is not None and s.period == period and type(s.message) is type(message):
-            s.message = message  # same stream, new target: keep the schedule
-            return
         now = asyncio.get_running_loop().time()
+        if s is not None and s.period == period and type(s.message) is type(message):
+            # Same stream, new target: out now (or as soon as the fresh-send gap allows).
+            s.message, s.fresh = message, True
+            s.next_due = max(now, s.last_sent + FRESH_GAP * period)
+            self._kick()
+            return
         self._streams[key] = _Stream(send, message, period, now, now)
         self.send_times.setdefault(key, deque(maxlen=SEND_TIMES_KEPT))
         self._kick()
@@ -210,6 +225,11 @@ class SetpointScheduler:
             s.send(s.message)
             s.sent += 1
             self.send_times[key].append(now)
+            s.last_sent = now
+            if s.fresh:
+                s.fresh = False
+                s.next_due = now + KEEPALIVE_AFTER_FRESH * s.period
+                continue
             s.next_due += s.period
             if s.next_due <= now:  # fell behind by a whole period: skip, do not burst
                 missed = math.floor((now - s.next_due) / s.period) + 1
