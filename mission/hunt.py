@@ -24,7 +24,7 @@ from gcs.hunt.controller import (
     PositionCommand,
     hunt_obstacles,
 )
-from gcs.hunt.strategy import HunterState, Strategy
+from gcs.hunt.strategy import HunterState, Strategy, TargetState
 from mission.analysis.recording import Recording
 from mission.backends.contract import Backend, Fault, FaultKind
 from mission.errors import VehicleFault
@@ -279,7 +279,7 @@ class HuntMission:
         monitor = self.monitor
         t0 = self.hunt_start = backend.now()
         t_prev = t0 - dt
-        rec.mark_hunt_start(t0)
+        first = True  # no set-point of the hunt sent yet: the hunt starts with the first
         log.info("phase hunt: strategy %s, control %s", scenario.strategy.name, self.control)
         hold: dict[int, Command] = {}
         nan3 = np.full(3, np.nan)
@@ -301,6 +301,9 @@ class HuntMission:
                         for i, s in enumerate(self.sysids)
                     }
                 backend.command({s: c for i, (s, c) in enumerate(hold.items()) if live[i]})
+                if first:
+                    first = False
+                    rec.mark_hunt_start(t0)
                 if target is None:
                     self.picture_lost_s += max(t - t_prev, 0.0)
                 t_prev = t
@@ -321,12 +324,27 @@ class HuntMission:
             step = min(max(t - t_prev, 1e-3), 0.2)
             t_prev = t
             replans = self.strategy.replans
+            wall = time.perf_counter()
             cmds = controller.tick(t, step, hunters, target, obstacles, backend.linked())
+            # Computing took simulation time in SITL (the vehicles flew on; zero in-process).
+            computed = backend.flown_while_computing(time.perf_counter() - wall)
             if self.strategy.replans != replans:
-                # Planning took simulation time in SITL (the vehicles flew on): the new
-                # trajectories start now, not when they were asked for. Zero in-process.
-                self.strategy.start_plan_later(backend.now() - t)
+                # The new trajectories start when they were ready, not when asked for.
+                self.strategy.start_plan_later(computed)
             backend.command(cmds)
+            if first:
+                # The hunt starts when its first set-points go out, the first plan made
+                # (the hunters hovered meanwhile): so it does in-process, where the models
+                # wait for the GCS. Later plans are made while the hunters fly on.
+                first = False
+                t = t_prev = t0 = self.hunt_start = t + computed
+                rec.mark_hunt_start(t0)
+                p = p + v * computed  # the frame at t0, along the velocities measured
+                target = TargetState(target.position + target.velocity * computed,
+                                     target.velocity)
+                wait = dt + computed  # the next tick is one after t0
+            else:
+                wait = dt
             offsets = self.strategy.vertex_offsets()
             vertices = np.array([target.position + offsets.get(s, nan3) for s in self.sysids])
             rec.append(t, "hunt", p, v, vertices, self._modes(), target.position, live)
@@ -341,7 +359,7 @@ class HuntMission:
                 break
             if t - t0 >= scenario.time_limit_s:
                 break
-            await backend.advance(dt)
+            await backend.advance(wait)
         rec.mark_hunt_end(backend.now())
         return monitor.captured_at is not None
 

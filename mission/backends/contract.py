@@ -150,6 +150,13 @@ class Backend(Protocol):
         """Let ``dt`` simulation seconds pass (MAVLink: paced to the vehicles' clock)."""
         ...
 
+    def flown_while_computing(self, wall_s: float) -> float:
+        """Simulation seconds the vehicles flew on while the GCS computed for ``wall_s``
+        wall seconds without yielding (MAVLink: ``wall_s`` times the speed factor, as the
+        vehicles' clock ran on; :meth:`now` cannot show it until the telemetry queued
+        meanwhile is read. In-process: 0, the models wait for the GCS)."""
+        ...
+
     def check(self) -> list[Fault]:
         """The faults seen since the last call (a vehicle or the world process exited, the
         vehicles' clock fell behind the speed factor). A run degrades on them, it does not

@@ -130,6 +130,7 @@ class InProcessBackend:
             self.vehicles[sysid] = VehicleModel(store)
             self.couplings[sysid] = WorldCoupling(LocalLink(self.world, sysid), sysid, home)
         self._t = 0.0
+        self._step_to = 0.0  # the simulation time advance() steps to, in whole model steps
         self._next_world = 0.0
         self._events: list[BackendEvent] = []
         self._last_said: dict[int, str] = {}
@@ -144,8 +145,16 @@ class InProcessBackend:
     def now(self) -> float:
         return self._t
 
+    def flown_while_computing(self, wall_s: float) -> float:
+        return 0.0  # the models step only when the GCS advances them
+
     async def advance(self, dt: float) -> None:
-        for _ in range(max(1, int(round(dt / STEP_S)))):
+        """Step the models ``dt`` on, in whole model steps: the remainder carries over to
+        the next call, so that 50 ms ticks of 4 ms steps average 50 ms (12 or 13 steps), not
+        12 steps each (a 20.8 Hz hunt). At least one step."""
+        self._step_to = max(self._step_to + dt, self._t)
+        steps = max(1, int(math.floor((self._step_to - self._t) / STEP_S + 1e-6)))
+        for _ in range(steps):
             self._step()
         await self._paced()
 

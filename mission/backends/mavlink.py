@@ -180,6 +180,7 @@ class MavlinkBackend:
         self.sysids = tuple(sysids)
         self._next_wall = asyncio.get_running_loop().time()
         self._now = 0.0
+        self._next_tick = 0.0  # the simulation time the last advance() waited for
         self._offsets: dict[int, float] = {}
         self._linked: dict[int, bool] = {}
         self._last: dict[int, HunterState] = {}
@@ -292,9 +293,18 @@ class MavlinkBackend:
                     best, best_t = self.fleet[sysid], t
         return best
 
+    def flown_while_computing(self, wall_s: float) -> float:
+        return max(wall_s, 0.0) * self.k
+
     async def advance(self, dt: float) -> None:
+        """Ticks on an absolute schedule of the vehicles' clock: ``dt`` after the time the
+        last advance waited for, unless that is a tick or more behind (the GCS was late:
+        skip, do not burst). The clock moves in steps of the telemetry's period (20 ms at
+        50 Hz), and "``dt`` after the tick's own clock" would round every 50 ms tick up to
+        60 ms: a 16.7 Hz hunt."""
         loop = asyncio.get_running_loop()
-        target = self._now + dt
+        behind = self._now - self._next_tick >= dt
+        target = self._next_tick = (self._now if behind else self._next_tick) + dt
         self._next_wall = max(self._next_wall + dt / self.k, loop.time())
         await asyncio.sleep(max(self._next_wall - loop.time(), 0.0))
         give_up = loop.time() + 2.0  # wall: every vehicle silent means the link checks act

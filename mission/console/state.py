@@ -241,7 +241,9 @@ def build_view(
             vertices = {s: tpos + off for s, off in mission.strategy.vertex_offsets().items()}
             paths = planned_paths(mission.strategy, t)
         if mission.hunt_start is not None:
-            elapsed = (hunt_end if hunt_end is not None else t) - mission.hunt_start
+            # (over MAVLink the clock read between ticks may trail the hunt's start a
+            # little: the start is set a plan's computing ahead of the clock it read)
+            elapsed = max((hunt_end if hunt_end is not None else t) - mission.hunt_start, 0.0)
         errs = np.nan_to_num(np.asarray(mission.errors, dtype=float), nan=np.inf)
         if mission.phase in ("hunt", "captured"):
             within = int(np.sum(errs <= capture_radius))

@@ -12,6 +12,7 @@ from mission.backends.inprocess import InProcessBackend
 from mission.cli import _summary
 from mission.hunt import LATE_TICK_S, HuntMission
 from mission.scenario import find_scenario, load_scenario
+from vehicle_emulator.dynamics import STEP_S
 
 STALL_S = 0.3  # simulation s the stalled tick lets pass: six 20 Hz position ticks
 
@@ -81,3 +82,73 @@ def test_a_failed_approach_gives_the_frozen_heap_back():
     with pytest.raises(VehicleFault, match="did not reach its start point"):
         asyncio.run(fly())
     assert gc.get_freeze_count() == 0
+
+
+PLAN_S = 0.2  # simulation s the first plan takes (SITL at speed 4: 6-23 ms of wall time)
+
+
+class FlyOnWhilePlanningBackend(InProcessBackend):
+    """A fake of the MAVLink backend's clock, in-process: the models fly on while the GCS
+    plans (:meth:`fly_on`), and :meth:`now` shows it only after the next ``advance`` (over
+    MAVLink the clock comes with telemetry, read when the GCS yields)."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._shown = self._t
+        self._flown = 0.0
+
+    def now(self) -> float:
+        return self._shown
+
+    def fly_on(self, seconds: float) -> None:
+        for _ in range(int(round(seconds / STEP_S))):
+            self._step()
+        self._flown += seconds
+
+    def flown_while_computing(self, wall_s: float) -> float:
+        flown, self._flown = self._flown, 0.0
+        return flown
+
+    async def advance(self, dt: float) -> None:
+        await super().advance(dt)
+        self._shown = self._t
+
+
+def _hunt(backend_class, plan_s: float = 0.0):
+    """A Fig. 4 hunt; each plan takes ``plan_s`` of simulation time (the models fly on)."""
+    mission, backend = _fig4(backend_class)
+    step = mission.strategy.step
+
+    def planning_step(*args, **kwargs):
+        replans = mission.strategy.replans
+        out = step(*args, **kwargs)
+        if mission.strategy.replans != replans:
+            backend.fly_on(plan_s)
+        return out
+
+    mission.strategy.step = planning_step
+
+    async def fly():
+        await mission.takeoff()
+        await mission.fly_to_starts()
+        t_asked = backend.now()
+        await mission.hunt()
+        return t_asked
+
+    t_asked = asyncio.run(fly())
+    return mission, t_asked
+
+
+def test_the_hunt_starts_when_its_first_plan_is_made_and_its_set_points_go_out():
+    plain, _ = _hunt(FlyOnWhilePlanningBackend)
+    slow, t_asked = _hunt(FlyOnWhilePlanningBackend, PLAN_S)
+    # the hunters hovered at their starts while the GCS planned: the hunt's clock starts
+    # after, so the first plan's computing is not flown time (in-process it takes none)
+    assert slow.hunt_start == pytest.approx(t_asked + PLAN_S)
+    assert slow.recording.hunt_start_t == slow.hunt_start
+    first = slow.recording.times[slow.recording.hunt_mask()][0]
+    assert first == pytest.approx(slow.hunt_start)
+    a, b = plain.result(), slow.result()
+    # within a tick (the hunters settled 0.2 s longer at their starts), not 0.2 s later
+    assert b.captured and abs(b.capture_time_s - a.capture_time_s) <= 0.06
+    assert b.late_ticks == 0  # nor is the wait for it a late tick

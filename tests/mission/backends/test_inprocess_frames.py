@@ -70,3 +70,13 @@ def test_attitude_command_is_passed_as_the_ned_quaternion(backend):
     assert isinstance(sp, AttitudeSetpoint)
     assert sp.attitude == pytest.approx(tuple(q))
     assert sp.thrust == pytest.approx(0.55)
+
+
+async def test_50_ms_ticks_of_4_ms_model_steps_average_50_ms(backend):
+    # each 0.05 s tick is 12.5 model steps: rounded down every time it was a 48 ms,
+    # 20.8 Hz hunt; the remainder carries over instead
+    t0 = backend.now()
+    for _ in range(20):
+        await backend.advance(0.05)
+    assert backend.now() - t0 == pytest.approx(1.0, abs=1e-6)
+    assert backend.flown_while_computing(0.5) == 0.0  # the models wait for the GCS

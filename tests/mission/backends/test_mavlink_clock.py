@@ -158,3 +158,40 @@ async def test_hunters_are_reported_at_the_hunt_clock_not_at_their_own_samples(s
     # a sample older than 0.1 s is moved by 0.1 s at most (a quiet link is not dead-reckoned)
     fleet.states[2].position_time_s = 40.0
     assert backend.hunters()[1].position[0] == pytest.approx(20.0 + 4.0 * 0.1)
+
+
+class TelemetryFleet(StandInFleet):
+    """One vehicle whose time since boot arrives in 20 ms steps (LOCAL_POSITION_NED at
+    50 Hz): ``next_state`` waits one stream period of wall time at the speed factor."""
+
+    PERIOD_S = 0.02
+
+    def __init__(self, speed_factor: float) -> None:
+        super().__init__({1: 0.0})
+        self.k = speed_factor
+
+    def __getitem__(self, sysid: int) -> StandInFleet:
+        return self
+
+    async def next_state(self, timeout: float) -> None:
+        import asyncio
+
+        await asyncio.sleep(self.PERIOD_S / self.k)
+        self.states[1].vehicle_time_s += self.PERIOD_S
+
+
+async def test_ticks_keep_an_absolute_schedule_on_a_clock_that_moves_in_telemetry_steps():
+    # "dt after this tick's clock" rounds each 50 ms tick up to the next 20 ms sample,
+    # 60 ms: 20 ticks would take 1.2 s, a 16.7 Hz hunt. On the schedule they take 1.0 s.
+    fleet = TelemetryFleet(speed_factor=20.0)
+    backend = MavlinkBackend(
+        fleet, picture=None, truth=None, speed_factor=20.0, sysids=(1,)  # type: ignore[arg-type]
+    )
+    backend.now()
+    ticks = []
+    for _ in range(20):
+        await backend.advance(0.05)
+        ticks.append(backend.now())
+    assert ticks[-1] == pytest.approx(1.0, abs=1e-6)
+    gaps = [b - a for a, b in zip(ticks, ticks[1:], strict=False)]
+    assert min(gaps) >= 0.04 - 1e-6 and max(gaps) <= 0.06 + 1e-6
