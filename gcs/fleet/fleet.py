@@ -217,8 +217,9 @@ class Fleet:
         return {sysid: h.state for sysid, h in self._handles.items()}
 
     @property
-    def clocks(self) -> dict[int, tuple[bool, float | None]]:
-        """Each vehicle's (connected, time since boot): ``VehicleHandle.clock``."""
+    def clocks(self) -> dict[int, tuple[bool, float | None, float]]:
+        """Each vehicle's (connected, time since boot, loop time it came):
+        ``VehicleHandle.clock``."""
         return {sysid: h.clock for sysid, h in self._handles.items()}
 
     def events(self, maxsize: int = 1000) -> EventSubscription:

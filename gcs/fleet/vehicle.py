@@ -73,6 +73,7 @@ class VehicleHandle:
         self._tracker = TelemetryTracker(
             sysid, config.origin, bus.publish, statustext_history=config.statustext_history
         )
+        self._clock_seen = 0.0  # loop time the vehicle's time since boot last moved
         self._link = MavlinkLink(
             connection,
             sysid,
@@ -163,10 +164,11 @@ class VehicleHandle:
         )
 
     @property
-    def clock(self) -> tuple[bool, float | None]:
-        """(connected, the vehicle's latest time since boot in s): what a clock that follows
-        the vehicles reads many times a tick, without building the whole ``state``."""
-        return self._watch.connected, self._tracker.vehicle_time_s
+    def clock(self) -> tuple[bool, float | None, float]:
+        """(connected, the vehicle's latest time since boot in s, the loop time it came):
+        what a clock that follows the vehicles reads many times a tick, without building
+        the whole ``state``."""
+        return self._watch.connected, self._tracker.vehicle_time_s, self._clock_seen
 
     def _on_message(self, msg: MAVLinkMessage) -> None:
         now = self._loop.time() if self._loop is not None else 0.0
@@ -188,8 +190,11 @@ class VehicleHandle:
             self.commands.handle_ack(msg)
         elif mid == M.MAVLINK_MSG_ID_PARAM_VALUE:
             self.params.handle_param_value(msg)
+        vehicle_time = self._tracker.vehicle_time_s
         if self._tracker.handle(msg):
             self._notify()
+        if self._tracker.vehicle_time_s != vehicle_time:
+            self._clock_seen = now
 
     def _lost(self, silent_wall: float) -> None:
         silent = self._clock.sim(silent_wall)

@@ -107,6 +107,9 @@ _LANDED = {
 
 
 EXTRAPOLATE_MAX_S = 0.1  # simulation s a position is moved along its velocity at most
+# simulation s the clock is read on the wall clock past the vehicles' last one: a little
+# more than LOCAL_POSITION_NED's period (GCS_MESSAGE_RATES)
+CLOCK_LEAD_MAX_S = 0.025
 
 
 def at_clock(
@@ -178,7 +181,6 @@ class MavlinkBackend:
         self.launcher = launcher
         self.k = speed_factor
         self.sysids = tuple(sysids)
-        self._next_wall = asyncio.get_running_loop().time()
         self._now = 0.0
         self._next_tick = 0.0  # the simulation time the last advance() waited for
         self._offsets: dict[int, float] = {}
@@ -268,7 +270,7 @@ class MavlinkBackend:
 
     def _vehicle_clock(self) -> float | None:
         steady, joining = [], []
-        for sysid, (connected, vt) in self.fleet.clocks.items():
+        for sysid, (connected, vt, _) in self.fleet.clocks.items():
             linked = connected and vt is not None
             if vt is not None and linked:
                 if self._linked.get(sysid, False):
@@ -286,12 +288,23 @@ class MavlinkBackend:
 
     def _slowest(self) -> VehicleHandle | None:
         best, best_t = None, None
-        for sysid, (_, vt) in self.fleet.clocks.items():
+        for sysid, (_, vt, _) in self.fleet.clocks.items():
             if self._linked.get(sysid) and vt is not None:
                 t = vt - self._offsets[sysid]
                 if best_t is None or t < best_t:
                     best, best_t = self.fleet[sysid], t
         return best
+
+    def _lead_clock(self, wall: float) -> float | None:
+        """The slowest linked vehicle's clock read on the wall clock (x K) since its last
+        frame came, at most :data:`CLOCK_LEAD_MAX_S` past that frame; None: none linked."""
+        lead = None
+        for sysid, (connected, vt, seen) in self.fleet.clocks.items():
+            if connected and vt is not None and self._linked.get(sysid, False):
+                ran_on = min(max(wall - seen, 0.0) * self.k, CLOCK_LEAD_MAX_S)
+                t = vt - self._offsets[sysid] + ran_on
+                lead = t if lead is None else min(lead, t)
+        return lead
 
     def flown_while_computing(self, wall_s: float) -> float:
         return max(wall_s, 0.0) * self.k
@@ -299,23 +312,32 @@ class MavlinkBackend:
     async def advance(self, dt: float) -> None:
         """Ticks on an absolute schedule of the vehicles' clock: ``dt`` after the time the
         last advance waited for, unless that is a tick or more behind (the GCS was late:
-        skip, do not burst). The clock moves in steps of the telemetry's period (20 ms at
-        50 Hz), and "``dt`` after the tick's own clock" would round every 50 ms tick up to
-        60 ms: a 16.7 Hz hunt."""
+        skip, do not burst).
+
+        The clock comes in steps of the telemetry's period (20 ms at 50 Hz). Between two
+        steps it is read on the wall clock (x K) from when the last step was seen, at most
+        :data:`CLOCK_LEAD_MAX_S` past it: a tick comes on time, not at the next telemetry
+        frame (50 ms ticks would come 40 or 60 ms apart, and a capture hold be counted up
+        to a frame late), and vehicles that fall behind still hold the GCS back."""
         loop = asyncio.get_running_loop()
         behind = self._now - self._next_tick >= dt
         target = self._next_tick = (self._now if behind else self._next_tick) + dt
-        self._next_wall = max(self._next_wall + dt / self.k, loop.time())
-        await asyncio.sleep(max(self._next_wall - loop.time(), 0.0))
+        await asyncio.sleep(0)  # a late GCS still lets the loop read what came meanwhile
         give_up = loop.time() + 2.0  # wall: every vehicle silent means the link checks act
         while self.now() < target - 1e-6 and loop.time() < give_up:
+            lead = self._lead_clock(loop.time())
+            if lead is not None and lead >= target - 1e-6:
+                self._now = target
+                break
             slowest = self._slowest()
             if slowest is None:
                 await asyncio.sleep(dt / self.k)
                 continue
+            wait = max(dt, 0.05)  # simulation s: for the next frame
+            if lead is not None and target - self._now <= CLOCK_LEAD_MAX_S:
+                wait = max(target - lead, 1e-4)  # or until the tick is due, if sooner
             with contextlib.suppress(WaitTimeout):
-                await slowest.next_state(timeout=max(dt, 0.05))
-        self._next_wall = max(self._next_wall, loop.time() - dt / self.k)
+                await slowest.next_state(timeout=wait)
         self._watch_pace(loop.time())
 
     def _watch_pace(self, wall: float) -> None:
@@ -388,7 +410,7 @@ class MavlinkBackend:
         return out
 
     def linked(self) -> dict[int, bool]:
-        return {s: connected for s, (connected, _) in self.fleet.clocks.items()}
+        return {s: connected for s, (connected, _, _) in self.fleet.clocks.items()}
 
     def vehicle_status(self) -> dict[int, VehicleStatus]:
         out = {}

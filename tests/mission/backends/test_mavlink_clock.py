@@ -6,6 +6,8 @@ real Fleet is exercised end to end in tests/mission/test_run_e2e.py."""
 
 from __future__ import annotations
 
+import asyncio
+import math
 from types import SimpleNamespace
 
 import pytest
@@ -28,8 +30,9 @@ class StandInFleet:
         }
 
     @property
-    def clocks(self) -> dict[int, tuple[bool, float | None]]:
-        return {s: (st.connected, st.vehicle_time_s) for s, st in self.states.items()}
+    def clocks(self) -> dict[int, tuple[bool, float | None, float]]:
+        # (connected, time since boot, the loop time it came: unused where nothing advances)
+        return {s: (st.connected, st.vehicle_time_s, 0.0) for s, st in self.states.items()}
 
     def events(self) -> _NoEvents:
         return _NoEvents()
@@ -161,37 +164,49 @@ async def test_hunters_are_reported_at_the_hunt_clock_not_at_their_own_samples(s
 
 
 class TelemetryFleet(StandInFleet):
-    """One vehicle whose time since boot arrives in 20 ms steps (LOCAL_POSITION_NED at
-    50 Hz): ``next_state`` waits one stream period of wall time at the speed factor."""
+    """One vehicle flying on the wall clock at K, whose time since boot reaches the GCS in
+    20 ms steps (LOCAL_POSITION_NED at 50 Hz): ``next_state`` returns at the next step or
+    at its timeout (simulation s), as the real handle does."""
 
     PERIOD_S = 0.02
 
     def __init__(self, speed_factor: float) -> None:
         super().__init__({1: 0.0})
         self.k = speed_factor
+        self.t0 = asyncio.get_running_loop().time()
 
-    def __getitem__(self, sysid: int) -> StandInFleet:
+    def _sim(self) -> float:
+        return (asyncio.get_running_loop().time() - self.t0) * self.k
+
+    @property
+    def clocks(self) -> dict[int, tuple[bool, float | None, float]]:
+        t = math.floor(self._sim() / self.PERIOD_S + 1e-9) * self.PERIOD_S
+        return {1: (True, t, self.t0 + t / self.k)}
+
+    def __getitem__(self, sysid: int) -> TelemetryFleet:
         return self
 
     async def next_state(self, timeout: float) -> None:
-        import asyncio
+        sim = self._sim()
+        step = (math.floor(sim / self.PERIOD_S + 1e-9) + 1) * self.PERIOD_S
+        await asyncio.sleep(min(step - sim, timeout) / self.k)
 
-        await asyncio.sleep(self.PERIOD_S / self.k)
-        self.states[1].vehicle_time_s += self.PERIOD_S
 
-
-async def test_ticks_keep_an_absolute_schedule_on_a_clock_that_moves_in_telemetry_steps():
-    # "dt after this tick's clock" rounds each 50 ms tick up to the next 20 ms sample,
-    # 60 ms: 20 ticks would take 1.2 s, a 16.7 Hz hunt. On the schedule they take 1.0 s.
-    fleet = TelemetryFleet(speed_factor=20.0)
+async def test_ticks_come_on_an_absolute_schedule_between_the_telemetry_steps():
+    # "dt after this tick's clock" rounded each 50 ms tick up to the next 20 ms frame, 60 ms
+    # (a 16.7 Hz hunt); on a schedule of frames alone ticks came 40 and 60 ms apart. Read
+    # on the wall clock between frames they come 50 ms apart, 20 of them in 1.0 s.
+    fleet = TelemetryFleet(speed_factor=2.0)
     backend = MavlinkBackend(
-        fleet, picture=None, truth=None, speed_factor=20.0, sysids=(1,)  # type: ignore[arg-type]
+        fleet, picture=None, truth=None, speed_factor=2.0, sysids=(1,)  # type: ignore[arg-type]
     )
-    backend.now()
+    t0 = backend.now()
     ticks = []
     for _ in range(20):
         await backend.advance(0.05)
-        ticks.append(backend.now())
-    assert ticks[-1] == pytest.approx(1.0, abs=1e-6)
-    gaps = [b - a for a, b in zip(ticks, ticks[1:], strict=False)]
-    assert min(gaps) >= 0.04 - 1e-6 and max(gaps) <= 0.06 + 1e-6
+        ticks.append(backend.now() - t0)
+    assert ticks[-1] == pytest.approx(1.0, abs=0.021)
+    gaps = [b - a for a, b in zip([0.0, *ticks], ticks, strict=False)]
+    on_time = [g for g in gaps if abs(g - 0.05) <= 0.002]
+    assert len(on_time) >= 16, gaps  # a loaded machine may oversleep a frame now and then
+    assert max(gaps) <= 0.07 + 1e-6
